@@ -1,0 +1,457 @@
+"""Wing-synchronisation PLL: per-wing phase/frequency estimation and the two-wing synchroniser.
+
+Pure core (numpy only, no ROS). Time is always passed in explicitly (seconds).
+
+Phase convention (tiltwing_msgs/WingSync): each wing's flapping angle is modelled as the
+harmonic of the Scotch-yoke mechanism,
+
+    phi(t) = o + A * cos(psi(t)),      psi in [-pi, pi), 0 at the stroke maximum (the clap),
+
+with a tracked offset ``o`` and amplitude ``A`` (the prototype's +89 deg / -99 deg stroke is
+``o = -5 deg, A = 94 deg``). ``psi`` advances with the flapping direction, so
+``phi' = -A*omega*sin(psi)``: the wing is on its up-going half (phi rising) for psi in (-pi, 0).
+
+``PhaseEstimator`` is an extended Kalman filter on ``[psi, omega, o, A]`` (a second-order PLL
+whose gains come from the filter covariance, with amplitude and offset tracking); it is
+continuous-discrete, so irregular sampling and dropped samples only lengthen a prediction
+step. An innovation gate rejects outliers. It is (re)initialised by a hysteresis extremum
+detector (half-period, offset, amplitude and the stroke direction), so it needs no prior
+frequency and recovers on its own after gaps or sensor faults.
+
+``WingSynchroniser`` keeps the two wings mirror-synchronised (equal phases, so both reach the
+clap at the same instant) by trimming the motor commands differentially around the mixer's
+demand: a PID on the phase error (the D part on the estimated frequency difference) with
+bounded trim, conditional-integration anti-windup, saturation redistribution and a lock flag
+with hysteresis. See docs/control.md for how it shares the motors with roll.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import deque
+from dataclasses import dataclass, field
+from typing import Deque, Optional, Sequence, Tuple
+
+import numpy as np
+
+from .validation import (check_choice, check_finite, check_positive, check_range, check_time,
+                         check_vector, wrap_pi)
+
+TWO_PI = 2.0 * math.pi
+PHI_LIMIT_RAD = math.pi   # a flapping angle beyond +-180 deg is not a reading
+
+
+# ============================================================================ estimator
+@dataclass(frozen=True)
+class EstimatorConfig:
+    min_frequency_hz: float = 1.0
+    max_frequency_hz: float = 30.0
+    measurement_noise_rad: float = math.radians(1.0)
+    # Process noise spectral densities.
+    phase_noise_rad2_per_s: float = 0.05          # waveform distortion / intra-cycle speed ripple
+    frequency_noise_rad2_per_s3: float = 2.0e4    # frequency random walk (spin-up, throttle steps)
+    offset_noise_rad2_per_s: float = 1.0e-4
+    amplitude_noise_rad2_per_s: float = 1.0e-3
+    min_amplitude_rad: float = math.radians(20.0)  # smaller swings: not flapping
+    extremum_hysteresis_rad: float = math.radians(15.0)
+    innovation_gate_sigma: float = 5.0
+    max_consecutive_rejects: int = 15
+    max_gap_s: float = 0.1                         # a longer gap re-initialises
+    stale_timeout_s: float = 0.1                   # no sample for longer: estimate invalid
+    converged_phase_sigma_rad: float = math.radians(5.0)
+
+    def __post_init__(self):
+        check_positive('min_frequency_hz', self.min_frequency_hz, 100.0)
+        check_range('max_frequency_hz', self.max_frequency_hz, self.min_frequency_hz, 200.0)
+        check_positive('measurement_noise_rad', self.measurement_noise_rad, 1.0)
+        for name in ('phase_noise_rad2_per_s', 'frequency_noise_rad2_per_s3', 'offset_noise_rad2_per_s',
+                     'amplitude_noise_rad2_per_s'):
+            check_range(name, getattr(self, name), 0.0, 1e9)
+        check_range('min_amplitude_rad', self.min_amplitude_rad, 0.0, math.pi)
+        check_range('extremum_hysteresis_rad', self.extremum_hysteresis_rad, 0.0, math.pi)
+        check_range('innovation_gate_sigma', self.innovation_gate_sigma, 1.0, 100.0)
+        check_range('max_consecutive_rejects', self.max_consecutive_rejects, 1, 10000)
+        check_positive('max_gap_s', self.max_gap_s, 10.0)
+        check_positive('stale_timeout_s', self.stale_timeout_s, 10.0)
+        check_positive('converged_phase_sigma_rad', self.converged_phase_sigma_rad, math.pi)
+
+
+@dataclass(frozen=True)
+class PhaseEstimate:
+    valid: bool
+    phase_rad: float          # psi at ``t_s`` (extrapolated), [-pi, pi)
+    frequency_hz: float
+    offset_rad: float
+    amplitude_rad: float
+    phase_sigma_rad: float
+    t_s: float
+
+
+class _ExtremumDetector:
+    """Alternating maxima/minima of a noisy oscillation, with hysteresis."""
+
+    def __init__(self, hysteresis: float):
+        self.h = hysteresis
+        self.reset()
+
+    def reset(self):
+        self.direction = 0          # +1 rising, -1 falling, 0 unknown
+        self.hi = self.lo = None    # running extremes (value, time) while direction unknown
+        self.ext = None             # running extreme (value, time) in the current direction
+        self.events: Deque[Tuple[str, float, float]] = deque(maxlen=4)   # (kind, t, value)
+        self.first_event = True
+
+    def add(self, t: float, phi: float):
+        if self.direction == 0:
+            if self.hi is None:
+                self.hi = self.lo = (phi, t)
+                return
+            if phi > self.hi[0]:
+                self.hi = (phi, t)
+            if phi < self.lo[0]:
+                self.lo = (phi, t)
+            if phi > self.lo[0] + self.h:
+                self.direction, self.ext = 1, self.hi if self.hi[1] > self.lo[1] else (phi, t)
+            elif phi < self.hi[0] - self.h:
+                self.direction, self.ext = -1, self.lo if self.lo[1] > self.hi[1] else (phi, t)
+            return
+        if self.direction > 0:
+            if phi >= self.ext[0]:
+                self.ext = (phi, t)
+            elif phi < self.ext[0] - self.h:
+                self._emit('max', *self.ext[::-1])
+                self.direction, self.ext = -1, (phi, t)
+        else:
+            if phi <= self.ext[0]:
+                self.ext = (phi, t)
+            elif phi > self.ext[0] + self.h:
+                self._emit('min', *self.ext[::-1])
+                self.direction, self.ext = 1, (phi, t)
+
+    def _emit(self, kind, t, value):
+        if self.first_event:          # the first turning point may be the start of the record
+            self.first_event = False
+            return
+        self.events.append((kind, t, value))
+
+
+class PhaseEstimator:
+    """EKF phase/frequency/offset/amplitude tracker of one wing from irregular phi samples."""
+
+    def __init__(self, config: Optional[EstimatorConfig] = None):
+        self.config = config or EstimatorConfig()
+        self._det = _ExtremumDetector(self.config.extremum_hysteresis_rad)
+        self.reset()
+
+    def reset(self) -> None:
+        self._x = np.zeros(4)          # psi, omega, offset, amplitude
+        self._p = np.eye(4)
+        self._t: Optional[float] = None
+        self._initialised = False
+        self._rejects = 0
+        self.rejected_samples = 0
+        self.reinitialisations = 0
+        self._det.reset()
+
+    @property
+    def initialised(self) -> bool:
+        return self._initialised
+
+    # ------------------------------------------------------------------ update
+    def update(self, t_s: float, phi_rad: float) -> None:
+        """Feed one sample (time s, flapping angle rad). Samples must be in time order."""
+        t = check_time('t_s', t_s, self._t)
+        phi = check_range('phi_rad', phi_rad, -PHI_LIMIT_RAD, PHI_LIMIT_RAD)
+        c = self.config
+        if self._t is not None and t - self._t > c.max_gap_s:
+            self._reinit()
+        prev_t = self._t
+        self._t = t
+        self._det.add(t, phi)
+        if not self._initialised:
+            self._try_initialise(t, phi)
+            return
+        dt = t - prev_t if prev_t is not None else 0.0
+        self._predict(dt)
+        self._correct(phi)
+        if self._rejects > c.max_consecutive_rejects or self._x[3] < 0.5 * c.min_amplitude_rad:
+            self._reinit()
+
+    def _reinit(self):
+        self._initialised = False
+        self.reinitialisations += 1
+        self._det.reset()
+        self._rejects = 0
+
+    def _try_initialise(self, t: float, phi: float):
+        c = self.config
+        ev = list(self._det.events)
+        if len(ev) < 2:
+            return
+        (k1, t1, v1), (k2, t2, v2) = ev[-2], ev[-1]
+        if k1 == k2:
+            return
+        half_period = t2 - t1
+        if half_period <= 0.0:
+            return
+        f = 0.5 / half_period
+        if not (c.min_frequency_hz <= f <= c.max_frequency_hz):
+            return
+        hi, lo = max(v1, v2), min(v1, v2)
+        amp, off = 0.5 * (hi - lo), 0.5 * (hi + lo)
+        if amp < c.min_amplitude_rad:
+            return
+        # The detector's running extreme says which half-stroke we are on now.
+        rising = self._det.direction > 0
+        xnorm = max(-1.0, min(1.0, (phi - off) / amp))
+        psi = -math.acos(xnorm) if rising else math.acos(xnorm)
+        self._x = np.array([wrap_pi(psi), TWO_PI * f, off, amp])
+        self._p = np.diag([math.radians(30.0) ** 2, (0.25 * TWO_PI * f) ** 2,
+                           math.radians(5.0) ** 2, math.radians(8.0) ** 2])
+        self._initialised = True
+        self._rejects = 0
+
+    def _predict(self, dt: float):
+        if dt <= 0.0:
+            return
+        c = self.config
+        x, p = self._x, self._p
+        x[0] = wrap_pi(x[0] + x[1] * dt)
+        f = np.eye(4)
+        f[0, 1] = dt
+        qw = c.frequency_noise_rad2_per_s3
+        q = np.zeros((4, 4))
+        q[0, 0] = qw * dt ** 3 / 3.0 + c.phase_noise_rad2_per_s * dt
+        q[0, 1] = q[1, 0] = qw * dt ** 2 / 2.0
+        q[1, 1] = qw * dt
+        q[2, 2] = c.offset_noise_rad2_per_s * dt
+        q[3, 3] = c.amplitude_noise_rad2_per_s * dt
+        self._p = f @ p @ f.T + q
+
+    def _correct(self, phi: float):
+        c = self.config
+        x, p = self._x, self._p
+        s_psi, c_psi = math.sin(x[0]), math.cos(x[0])
+        h = np.array([-x[3] * s_psi, 0.0, 1.0, c_psi])
+        innov = phi - (x[2] + x[3] * c_psi)
+        s = float(h @ p @ h) + c.measurement_noise_rad ** 2
+        if innov * innov > (c.innovation_gate_sigma ** 2) * s:
+            self._rejects += 1
+            self.rejected_samples += 1
+            return
+        self._rejects = 0
+        k = (p @ h) / s
+        x += k * innov
+        x[0] = wrap_pi(x[0])
+        wmin, wmax = TWO_PI * c.min_frequency_hz, TWO_PI * c.max_frequency_hz
+        x[1] = min(max(x[1], 0.5 * wmin), 1.5 * wmax)
+        ikh = np.eye(4) - np.outer(k, h)
+        self._p = ikh @ p @ ikh.T + np.outer(k, k) * c.measurement_noise_rad ** 2
+
+    # ------------------------------------------------------------------ output
+    def estimate(self, t_s: Optional[float] = None) -> PhaseEstimate:
+        """State extrapolated to ``t_s`` (default: time of the last sample)."""
+        c = self.config
+        if self._t is None:
+            return PhaseEstimate(False, 0.0, 0.0, 0.0, 0.0, math.pi, 0.0 if t_s is None else float(t_s))
+        t = self._t if t_s is None else check_finite('t_s', t_s)
+        age = t - self._t
+        x = self._x
+        psi = wrap_pi(x[0] + x[1] * max(age, 0.0)) if self._initialised else 0.0
+        sigma = math.sqrt(max(self._p[0, 0], 0.0)) if self._initialised else math.pi
+        f = x[1] / TWO_PI if self._initialised else 0.0
+        valid = (self._initialised and age <= c.stale_timeout_s and sigma <= c.converged_phase_sigma_rad
+                 and c.min_frequency_hz <= f <= c.max_frequency_hz and x[3] >= c.min_amplitude_rad)
+        return PhaseEstimate(bool(valid), float(psi), float(f), float(x[2]), float(x[3]), float(sigma), float(t))
+
+
+# ============================================================================ synchroniser
+@dataclass(frozen=True)
+class SyncConfig:
+    # Gain design from a first-order model of the wing speed loop, per wing:
+    #   omega' = (plant_gain * u - omega) / plant_time_constant   (locally, rad/s per unit throttle)
+    # The phase error loop (differential trim delta: left - delta, right + delta) is
+    #   e'' tau + e' = -2 K delta,  and delta = Kp e + Kd e' + Ki int(e)  is placed at (s + w_n)^3.
+    plant_gain_rad_per_s: float = 45.0
+    plant_time_constant_s: float = 0.08
+    loop_bandwidth_hz: float = 1.2
+    # Optional explicit gains (None: designed from the three parameters above).
+    kp_per_rad: Optional[float] = None
+    ki_per_rad_s: Optional[float] = None
+    kd_per_rad_per_s: Optional[float] = None
+    # Trim bounds (throttle units, per wing): large while acquiring, small once locked.
+    trim_max_acquire: float = 0.25
+    trim_max_locked: float = 0.08
+    integral_mode: str = 'relative'      # 'relative': integral trim scales with the mean throttle
+    # Lock detection (hysteresis): locked after |e| < lock for lock_dwell_cycles, unlocked at |e| > unlock.
+    lock_threshold_rad: float = math.radians(6.0)
+    unlock_threshold_rad: float = math.radians(20.0)
+    lock_dwell_cycles: float = 1.0
+    min_lock_frequency_hz: float = 2.0
+    # Roll priority: a mixer differential (u_l - u_r)/2 beyond this suspends the phase loop.
+    roll_release_threshold: float = 0.05
+    roll_resume_threshold: float = 0.03
+    # Motor command range used for saturation (the contract's is [-1, 1]; flapping never reverses).
+    motor_min: float = 0.0
+    motor_max: float = 1.0
+
+    def __post_init__(self):
+        check_positive('plant_gain_rad_per_s', self.plant_gain_rad_per_s, 1e4)
+        check_positive('plant_time_constant_s', self.plant_time_constant_s, 10.0)
+        check_positive('loop_bandwidth_hz', self.loop_bandwidth_hz, 50.0)
+        for name in ('kp_per_rad', 'ki_per_rad_s', 'kd_per_rad_per_s'):
+            v = getattr(self, name)
+            if v is not None:
+                check_range(name, v, 0.0, 1e3)
+        check_range('trim_max_acquire', self.trim_max_acquire, 0.0, 1.0)
+        check_range('trim_max_locked', self.trim_max_locked, 0.0, self.trim_max_acquire)
+        check_choice('integral_mode', self.integral_mode, ('relative', 'absolute'))
+        check_range('lock_threshold_rad', self.lock_threshold_rad, 0.0, math.pi)
+        check_range('unlock_threshold_rad', self.unlock_threshold_rad, self.lock_threshold_rad, math.pi)
+        check_range('lock_dwell_cycles', self.lock_dwell_cycles, 0.0, 100.0)
+        check_range('min_lock_frequency_hz', self.min_lock_frequency_hz, 0.0, 100.0)
+        check_range('roll_release_threshold', self.roll_release_threshold, 0.0, 1.0)
+        check_range('roll_resume_threshold', self.roll_resume_threshold, 0.0, self.roll_release_threshold)
+        check_range('motor_min', self.motor_min, -1.0, 1.0)
+        check_range('motor_max', self.motor_max, self.motor_min, 1.0)
+
+    def gains(self) -> Tuple[float, float, float]:
+        """(Kp, Ki, Kd) of the differential trim, designed by pole placement unless given."""
+        k, tau = self.plant_gain_rad_per_s, self.plant_time_constant_s
+        wn = TWO_PI * self.loop_bandwidth_hz
+        kp = 3.0 * wn * wn * tau / (2.0 * k)
+        ki = wn ** 3 * tau / (2.0 * k)
+        kd = max(0.0, (3.0 * wn * tau - 1.0) / (2.0 * k))
+        return (self.kp_per_rad if self.kp_per_rad is not None else kp,
+                self.ki_per_rad_s if self.ki_per_rad_s is not None else ki,
+                self.kd_per_rad_per_s if self.kd_per_rad_per_s is not None else kd)
+
+
+@dataclass(frozen=True)
+class SyncStatus:
+    t_s: float
+    left_frequency_hz: float
+    right_frequency_hz: float
+    left_phase_rad: float
+    right_phase_rad: float
+    phase_error_rad: float     # wrap(left - right)
+    locked: bool
+    state: str                 # 'inactive' | 'no_estimate' | 'acquiring' | 'locked' | 'roll_priority'
+    trim: float                # differential trim delta (left gets -delta, right +delta)
+    motor: Tuple[float, float]
+
+
+class WingSynchroniser:
+    """Trims the two motor commands around the mixer's demand to keep the wings in phase."""
+
+    def __init__(self, config: Optional[SyncConfig] = None):
+        self.config = config or SyncConfig()
+        self.reset()
+
+    def reset(self) -> None:
+        self._integral = 0.0        # relative (per unit mean throttle) or absolute, per config
+        self._t: Optional[float] = None
+        self._locked = False
+        self._below_since: Optional[float] = None
+        self._roll_priority = False
+        self._delta = 0.0
+
+    @property
+    def locked(self) -> bool:
+        return self._locked
+
+    def _integral_trim(self, mean_u: float) -> float:
+        if self.config.integral_mode == 'relative':
+            return self._integral * max(mean_u, 0.05)
+        return self._integral
+
+    def update(self, t_s: float, left: PhaseEstimate, right: PhaseEstimate,
+               demand: Sequence[float], enabled: bool = True) -> SyncStatus:
+        """One control step: ``demand`` = mixer's [motor_left, motor_right]; returns trimmed commands.
+
+        ``enabled`` False (idle, glide, spin-down): pass-through, no trim, integrator kept.
+        """
+        c = self.config
+        t = check_time('t_s', t_s, self._t)
+        dem = check_vector('demand', demand, 2, -1.0, 1.0, labels=('motor_left', 'motor_right'))
+        dt = 0.0 if self._t is None else min(t - self._t, 0.1)
+        self._t = t
+        fl, fr = left.frequency_hz, right.frequency_hz
+        err = wrap_pi(left.phase_rad - right.phase_rad)
+        diff_demand = 0.5 * (dem[0] - dem[1])
+        mean_u = 0.5 * (dem[0] + dem[1])
+        # Roll priority with hysteresis.
+        if abs(diff_demand) > c.roll_release_threshold:
+            self._roll_priority = True
+        elif abs(diff_demand) < c.roll_resume_threshold:
+            self._roll_priority = False
+
+        active = enabled and left.valid and right.valid and min(fl, fr) >= c.min_lock_frequency_hz
+        if not enabled:
+            state = 'inactive'
+        elif not (left.valid and right.valid):
+            state = 'no_estimate'
+        elif self._roll_priority:
+            state = 'roll_priority'
+        else:
+            state = 'acquiring'
+
+        delta = 0.0
+        if active and not self._roll_priority:
+            kp, ki, kd = c.gains()
+            derr = TWO_PI * (fl - fr)
+            trim_max = c.trim_max_locked if self._locked else c.trim_max_acquire
+            p_part = kp * err + kd * derr
+            delta_unsat = p_part + self._integral_trim(mean_u)
+            delta = min(max(delta_unsat, -trim_max), trim_max)
+            cmd = self._apply(dem, delta)
+            achieved = 0.5 * ((dem[0] - cmd[0]) + (cmd[1] - dem[1]))
+            # Conditional integration: do not integrate further into a saturated trim/actuator.
+            winding = (abs(delta_unsat) > trim_max or abs(achieved - delta) > 1e-9) and err * delta_unsat > 0
+            if not winding and dt > 0.0:
+                gain = ki * dt
+                if c.integral_mode == 'relative':
+                    gain /= max(mean_u, 0.05)
+                self._integral += gain * err
+                # The integral alone may never exceed the (acquire) trim bound.
+                lim = c.trim_max_acquire / (max(mean_u, 0.05) if c.integral_mode == 'relative' else 1.0)
+                self._integral = min(max(self._integral, -lim), lim)
+        elif active and self._roll_priority:
+            # Roll owns the differential: hold the learned mismatch trim, no phase correction.
+            delta = min(max(self._integral_trim(mean_u), -c.trim_max_locked), c.trim_max_locked)
+        cmd = self._apply(dem, delta) if (enabled and delta != 0.0) else tuple(
+            float(min(max(v, c.motor_min), c.motor_max)) if enabled else float(v) for v in dem)
+        self._delta = delta
+
+        # Lock flag with hysteresis and dwell.
+        if not active or self._roll_priority:
+            self._locked = False
+            self._below_since = None
+        else:
+            mean_f = max(0.5 * (fl + fr), 1e-3)
+            if abs(err) > c.unlock_threshold_rad:
+                self._locked = False
+                self._below_since = None
+            elif abs(err) < c.lock_threshold_rad:
+                if self._below_since is None:
+                    self._below_since = t
+                if not self._locked and t - self._below_since >= c.lock_dwell_cycles / mean_f:
+                    self._locked = True
+            else:
+                self._below_since = None
+        if self._locked and state == 'acquiring':
+            state = 'locked'
+        return SyncStatus(t, float(fl), float(fr), float(left.phase_rad), float(right.phase_rad), float(err),
+                          bool(self._locked), state, float(delta), (float(cmd[0]), float(cmd[1])))
+
+    def _apply(self, dem: np.ndarray, delta: float) -> Tuple[float, float]:
+        """left - delta, right + delta; a side that saturates hands the rest to the other side."""
+        lo, hi = self.config.motor_min, self.config.motor_max
+        want_l, want_r = dem[0] - delta, dem[1] + delta
+        l = min(max(want_l, lo), hi)
+        r = min(max(want_r, lo), hi)
+        # Redistribute what one side could not take (the differential is preserved, the
+        # collective yields).
+        r = min(max(r - (want_l - l), lo), hi) if want_l != l else r
+        l = min(max(l + (r - want_r), lo), hi) if want_r != r and want_l == l else l
+        return float(l), float(r)

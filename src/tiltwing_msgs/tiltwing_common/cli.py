@@ -1,0 +1,114 @@
+"""A small stand-in for `ros2 topic pub/echo` and `ros2 service call` (wheel world).
+
+The PyPI Jazzy wheels carry no `ros2` command; these give the same operations with the
+same YAML message syntax:
+
+    python -m tiltwing_common.cli pub actuators/motor_command std_msgs/msg/Float64MultiArray "{data: [0.9, 0.9]}"
+    python -m tiltwing_common.cli echo sim/wing_wrench/left geometry_msgs/msg/WrenchStamped --count 3
+    python -m tiltwing_common.cli call mode_manager/set_mode tiltwing_msgs/srv/SetMode "{mode: 1}"
+"""
+import argparse
+import importlib
+import sys
+import time
+
+import yaml
+
+
+def load_type(name: str):
+    """'pkg/msg/Type' or 'pkg/srv/Type' -> the Python class."""
+    parts = name.split('/')
+    if len(parts) != 3 or parts[1] not in ('msg', 'srv'):
+        raise SystemExit(f"type {name!r} must look like 'pkg/msg/Type' or 'pkg/srv/Type'")
+    try:
+        return getattr(importlib.import_module(f'{parts[0]}.{parts[1]}'), parts[2])
+    except (ImportError, AttributeError):
+        raise SystemExit(f'unknown type {name!r}') from None
+
+
+def fill(msg, values):
+    """Set the fields of `msg` from a dict (nested dicts for nested messages)."""
+    if values is None:
+        return msg
+    if not isinstance(values, dict):
+        raise SystemExit(f'expected a mapping of fields for {type(msg).__name__}, got {values!r}')
+    fields = msg.get_fields_and_field_types()
+    for key, value in values.items():
+        if key not in fields:
+            raise SystemExit(f"{type(msg).__name__} has no field '{key}' (fields: {', '.join(fields)})")
+        current = getattr(msg, key)
+        if hasattr(current, 'get_fields_and_field_types'):
+            fill(current, value)
+        else:
+            setattr(msg, key, value)
+    return msg
+
+
+def to_dict(msg):
+    if hasattr(msg, 'get_fields_and_field_types'):
+        return {k: to_dict(getattr(msg, k)) for k in msg.get_fields_and_field_types()}
+    if isinstance(msg, (list, tuple)) or type(msg).__name__ == 'ndarray' or hasattr(msg, 'tolist'):
+        return [to_dict(x) for x in list(msg)]
+    return msg
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    sub = ap.add_subparsers(dest='verb', required=True)
+    p = sub.add_parser('pub', help='publish one message (reliable QoS), like ros2 topic pub --once')
+    p.add_argument('topic')
+    p.add_argument('type')
+    p.add_argument('values', nargs='?', default='{}')
+    e = sub.add_parser('echo', help='print messages (sensor-data QoS unless --reliable)')
+    e.add_argument('topic')
+    e.add_argument('type')
+    e.add_argument('--count', type=int, default=0, help='stop after this many (0 = forever)')
+    e.add_argument('--reliable', action='store_true')
+    c = sub.add_parser('call', help='call a service once')
+    c.add_argument('service')
+    c.add_argument('type')
+    c.add_argument('values', nargs='?', default='{}')
+    a = ap.parse_args(argv)
+
+    import rclpy
+    from rclpy.node import Node
+    from . import qos
+    rclpy.init()
+    node = Node('tiltwing_cli')
+    try:
+        cls = load_type(a.type)
+        if a.verb == 'pub':
+            pub = node.create_publisher(cls, a.topic, qos.COMMAND)
+            deadline = time.monotonic() + 2.0  # give discovery a moment, as ros2 topic pub does
+            while pub.get_subscription_count() == 0 and time.monotonic() < deadline:
+                rclpy.spin_once(node, timeout_sec=0.05)
+            pub.publish(fill(cls(), yaml.safe_load(a.values)))
+            rclpy.spin_once(node, timeout_sec=0.2)
+            print(f'published to {pub.topic_name}')
+        elif a.verb == 'echo':
+            seen = [0]
+
+            def cb(m):
+                print(yaml.safe_dump(to_dict(m), sort_keys=False).rstrip() + '\n---', flush=True)
+                seen[0] += 1
+            node.create_subscription(cls, a.topic, cb, qos.COMMAND if a.reliable else qos.SENSOR)
+            while rclpy.ok() and (a.count == 0 or seen[0] < a.count):
+                rclpy.spin_once(node, timeout_sec=0.1)
+        else:
+            cli = node.create_client(cls, a.service)
+            if not cli.wait_for_service(timeout_sec=5.0):
+                print(f'service {a.service} not available', file=sys.stderr)
+                return 1
+            fut = cli.call_async(fill(cls.Request(), yaml.safe_load(a.values)))
+            rclpy.spin_until_future_complete(node, fut, timeout_sec=10.0)
+            print(yaml.safe_dump(to_dict(fut.result()), sort_keys=False).rstrip())
+    except KeyboardInterrupt:
+        pass
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown()
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())

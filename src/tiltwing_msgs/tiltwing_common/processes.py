@@ -1,0 +1,114 @@
+"""Start node processes and always end them: SIGINT, then SIGTERM, then SIGKILL.
+
+Children are started with the caller's environment plus overrides; on the PyPI-wheel
+install they must run under the same venv interpreter (its bootstrapper guard variable
+is inherited), which `NodeAction.command(sys.executable)` arranges.
+"""
+import os
+import signal
+import subprocess
+import sys
+import threading
+import time
+from typing import Dict, List, Optional
+
+
+class ManagedProcess:
+    def __init__(self, label: str, argv: List[str], env: Dict[str, str], log_path: Optional[str]):
+        self.label = label
+        self.argv = argv
+        self.log_path = log_path
+        self._log = open(log_path, 'wb') if log_path else None
+        out = self._log if self._log else subprocess.PIPE
+        self.proc = subprocess.Popen(argv, env=env, stdout=out, stderr=subprocess.STDOUT,
+                                     start_new_session=True)
+        self._pump = None
+        if self._log is None:
+            self._pump = threading.Thread(target=self._prefix_output, daemon=True)
+            self._pump.start()
+
+    def _prefix_output(self):
+        for line in iter(self.proc.stdout.readline, b''):
+            sys.stdout.write(f'[{self.label}] {line.decode(errors="replace")}')
+            sys.stdout.flush()
+
+    @property
+    def returncode(self) -> Optional[int]:
+        return self.proc.poll()
+
+    def output(self) -> str:
+        if self.log_path and os.path.exists(self.log_path):
+            if self._log:
+                self._log.flush()
+            with open(self.log_path, 'rb') as f:
+                return f.read().decode(errors='replace')
+        return ''
+
+    def stop(self, timeout_s: float = 10.0) -> int:
+        """Ask the process to stop (SIGINT), escalate if it does not; return its exit code."""
+        for sig, wait_s in ((signal.SIGINT, timeout_s), (signal.SIGTERM, 3.0), (signal.SIGKILL, 3.0)):
+            if self.proc.poll() is not None:
+                break
+            try:
+                self.proc.send_signal(sig)
+            except ProcessLookupError:
+                break
+            try:
+                self.proc.wait(wait_s)
+            except subprocess.TimeoutExpired:
+                continue
+        code = self.proc.wait()
+        if self._pump:
+            self._pump.join(timeout=2.0)
+        if self._log:
+            self._log.close()
+            self._log = None
+        return code
+
+
+class ProcessGroup:
+    """A set of processes that are all ended when the group closes."""
+
+    def __init__(self, env: Optional[Dict[str, str]] = None, log_dir: Optional[str] = None):
+        self.env = dict(os.environ)
+        if env:
+            self.env.update(env)
+        self.log_dir = log_dir
+        self.procs: List[ManagedProcess] = []
+        self.exit_codes: Dict[str, int] = {}
+
+    def start(self, label: str, argv: List[str]) -> ManagedProcess:
+        log = os.path.join(self.log_dir, f'{label}.log') if self.log_dir else None
+        p = ManagedProcess(label, argv, self.env, log)
+        self.procs.append(p)
+        return p
+
+    def wait_any(self, poll_s: float = 0.2) -> int:
+        """Block until one process exits or Ctrl-C; return that exit code (0 on Ctrl-C)."""
+        try:
+            while True:
+                for p in self.procs:
+                    if p.returncode is not None:
+                        return p.returncode
+                time.sleep(poll_s)
+        except KeyboardInterrupt:
+            return 0
+
+    def stop_all(self) -> Dict[str, int]:
+        # Ask all at once (reverse start order: consumers before producers), then reap.
+        for p in reversed(self.procs):
+            if p.returncode is None:
+                try:
+                    p.proc.send_signal(signal.SIGINT)
+                except ProcessLookupError:
+                    pass
+        for p in reversed(self.procs):
+            self.exit_codes[p.label] = p.stop()
+        return self.exit_codes
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.stop_all()
+        return False

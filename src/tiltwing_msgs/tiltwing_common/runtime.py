@@ -1,0 +1,78 @@
+"""Process entry points that always stop the executor and join threads before exit.
+
+The PyPI rclpy build aborts a process that exits while an executor or a spin thread is
+still alive, so every node's `main()` and every client goes through these helpers.
+"""
+import sys
+import threading
+from typing import Callable, Optional
+
+import rclpy
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.node import Node
+
+from .params import ParameterError
+
+
+def run_node(factory: Callable[[], Node], args: Optional[list] = None) -> int:
+    """Init rclpy, build the node, spin until SIGINT/SIGTERM, shut down cleanly.
+
+    Returns the process exit code: 0 on a clean shutdown, 2 on a parameter error (the
+    message names the key and the allowed range).
+    """
+    rclpy.init(args=args)
+    executor = SingleThreadedExecutor()
+    node = None
+    code = 0
+    try:
+        node = factory()
+        executor.add_node(node)
+        executor.spin()
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except ParameterError as exc:
+        print(f'error: {exc}', file=sys.stderr)
+        code = 2
+    finally:
+        executor.shutdown()
+        if node is not None:
+            close = getattr(node, 'close', None)
+            if callable(close):
+                close()
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return code
+
+
+class BackgroundSpinner:
+    """Spin nodes in a daemon thread; `stop()` shuts the executor and joins the thread.
+
+    Use as a context manager in clients (experiments, tests) that block in the main thread.
+    """
+
+    def __init__(self, *nodes: Node, context=None):
+        self.executor = SingleThreadedExecutor(context=context)
+        for n in nodes:
+            self.executor.add_node(n)
+        self._thread = threading.Thread(target=self._spin, daemon=True)
+
+    def _spin(self):
+        try:
+            self.executor.spin()
+        except ExternalShutdownException:
+            pass
+
+    def start(self) -> 'BackgroundSpinner':
+        self._thread.start()
+        return self
+
+    def stop(self):
+        self.executor.shutdown()
+        self._thread.join(timeout=5.0)
+
+    def __enter__(self):
+        return self.start()
+
+    def __exit__(self, *exc):
+        self.stop()
+        return False

@@ -1,0 +1,258 @@
+"""sim_node: the simulated plant on the plant boundary of the graph contract.
+
+ROS plumbing only; the physics is `tiltwing_sim.plant`. Subscribes the actuator
+commands, steps the plant with a fixed integration step at the chosen real-time factor
+(0 = as fast as possible), and publishes joint states, IMU, per-unit wrenches,
+odometry and /clock, each stamped with the simulated time of the measurement.
+"""
+import time
+
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from geometry_msgs.msg import WrenchStamped
+from nav_msgs.msg import Odometry
+from rclpy.clock import Clock, ClockType
+from rclpy.node import Node
+from rclpy.time import Time
+from rosgraph_msgs.msg import Clock as ClockMsg
+from sensor_msgs.msg import Imu, JointState
+from std_msgs.msg import Float64MultiArray
+
+from tiltwing_common import qos
+from tiltwing_common.checks import InputError, RejectionThrottle, check_vector
+from tiltwing_common.params import ParamSpec, declare
+from tiltwing_common.runtime import run_node
+
+from .params import SimParams, _walk
+from .plant import Plant
+
+SIDES = ('left', 'right')
+# Physical parameters that may change while the plant runs; the rest are read at start-up.
+RUNTIME_PHYSICAL = ('wind_mps',)
+HALF_PI = 1.5707963267948966
+
+# Parameters of the node itself; the physical parameters (`wing.*`, `motor.*`, ...) are
+# declared from SimParams so there is one table of names, defaults and ranges.
+NODE_PARAMS = [
+    ParamSpec('real_time_factor', 1.0, 'simulated seconds per wall-clock second; 0 = as fast as possible',
+              0.0, 100.0),
+    ParamSpec('joint_state_rate_hz', 500.0, 'publish rate of wings/joint_states (simulated time), Hz',
+              1.0, 10000.0, dynamic=False),
+    ParamSpec('imu_rate_hz', 250.0, 'publish rate of imu/data, Hz', 1.0, 10000.0, dynamic=False),
+    ParamSpec('wrench_rate_hz', 500.0, 'publish rate of sim/wing_wrench/{left,right}, Hz',
+              1.0, 10000.0, dynamic=False),
+    ParamSpec('odom_rate_hz', 100.0, 'publish rate of sim/odom, Hz', 1.0, 10000.0, dynamic=False),
+    ParamSpec('clock_rate_hz', 1000.0, 'publish rate of /clock, Hz (bounds the timer resolution of '
+              'nodes on use_sim_time)', 1.0, 10000.0, dynamic=False),
+    ParamSpec('command_timeout_s', 0.5, 'stop the motors when no motor command arrived for this long '
+              '(simulated time), s', 0.01, 60.0),
+    ParamSpec('odom_frame', 'odom', 'frame of sim/odom', dynamic=False),
+    ParamSpec('base_frame', 'base_link', 'body frame (REP-103)', dynamic=False),
+]
+
+
+def physical_param_specs():
+    """ROS parameter specs mirroring SimParams' flat table (names, defaults, ranges, units)."""
+    specs = []
+    for key, val, unit, lo, hi, choices, doc in _walk(SimParams(), ''):
+        default = list(val) if isinstance(val, tuple) else val
+        specs.append(ParamSpec(key, default, f'{doc} [{unit}]', lo, hi,
+                               choices=choices, dynamic=key in RUNTIME_PHYSICAL))
+    return specs
+
+
+class SimNode(Node):
+    def __init__(self):
+        super().__init__('sim')
+        phys_specs = physical_param_specs()
+        self._phys_names = [s.name for s in phys_specs]
+        self.p = declare(self, NODE_PARAMS + phys_specs, on_change=self._on_change)
+        self.plant = Plant(SimParams.from_flat({k: self.p[k] for k in self._phys_names}))
+        self.dt_s = self.plant.params.dt_s
+
+        self.motor_cmd = [0.0, 0.0]
+        self.tilt_cmd_rad = [0.0, 0.0]
+        self.last_motor_cmd_s = None
+        self.timed_out = False
+        self.rejections = RejectionThrottle(period_s=1.0)
+
+        self.create_subscription(Float64MultiArray, 'actuators/motor_command', self._on_motor, qos.COMMAND)
+        self.create_subscription(Float64MultiArray, 'actuators/tilt_command', self._on_tilt, qos.COMMAND)
+        self.pub_js = self.create_publisher(JointState, 'wings/joint_states', qos.SENSOR)
+        self.pub_imu = self.create_publisher(Imu, 'imu/data', qos.SENSOR)
+        self.pub_wrench = [self.create_publisher(WrenchStamped, f'sim/wing_wrench/{s}', qos.SENSOR)
+                           for s in SIDES]
+        self.pub_odom = self.create_publisher(Odometry, 'sim/odom', qos.SENSOR)
+        self.pub_clock = self.create_publisher(ClockMsg, '/clock', 10)
+        self.pub_diag = self.create_publisher(DiagnosticArray, 'diagnostics', 10)
+
+        # Each stream publishes every `n` integration steps.
+        self._every = {k: max(1, round(1.0 / (self.p[k] * self.dt_s)))
+                       for k in ('joint_state_rate_hz', 'imu_rate_hz', 'wrench_rate_hz',
+                                 'odom_rate_hz', 'clock_rate_hz')}
+        self._step_count = 0
+        self._wall0 = time.monotonic()
+        self._sim0 = 0.0
+        self._stats_wall = time.monotonic()
+        self._stats_sim = 0.0
+        self.achieved_rtf = 0.0
+        steady = Clock(clock_type=ClockType.STEADY_TIME)
+        # The stepping timer runs on wall time: this node is the source of /clock.
+        self.create_timer(0.002, self._tick, clock=steady)
+        self.create_timer(1.0, self._diagnostics, clock=steady)
+        self.get_logger().info(
+            f"plant_mode={self.plant.params.plant_mode} motor_model={self.plant.params.motor_model} "
+            f"dt={self.dt_s * 1e3:.3g} ms real_time_factor={self.p['real_time_factor']}")
+
+    # -- parameters -------------------------------------------------------------------
+    def _on_change(self, changed):
+        if 'real_time_factor' in changed:
+            self._wall0, self._sim0 = time.monotonic(), self.plant.time_s
+        if 'wind_mps' in changed:
+            try:
+                self.plant.wind_mps = changed['wind_mps']
+            except ValueError as exc:
+                return str(exc)
+        return None
+
+    # -- commands ---------------------------------------------------------------------
+    def _reject(self, exc: InputError, topic: str):
+        if self.rejections.should_log(topic, exc.field):
+            self.get_logger().warning(f'{topic}: rejected ({exc}); keeping the previous command')
+
+    def _on_motor(self, msg: Float64MultiArray):
+        try:
+            cmd = check_vector(msg.data, 'data', 2, -1.0, 1.0, names=SIDES)
+        except InputError as exc:
+            return self._reject(exc, 'actuators/motor_command')
+        self.motor_cmd = [float(cmd[0]), float(cmd[1])]
+        self.last_motor_cmd_s = self.plant.time_s
+        if self.timed_out:
+            self.get_logger().info('motor commands resumed')
+            self.timed_out = False
+
+    def _on_tilt(self, msg: Float64MultiArray):
+        try:
+            cmd = check_vector(msg.data, 'data', 2, -HALF_PI, HALF_PI, names=SIDES)
+        except InputError as exc:
+            return self._reject(exc, 'actuators/tilt_command')
+        self.tilt_cmd_rad = [float(cmd[0]), float(cmd[1])]
+
+    # -- stepping ---------------------------------------------------------------------
+    def _tick(self):
+        rtf = self.p['real_time_factor']
+        if rtf > 0.0:
+            target = self._sim0 + rtf * (time.monotonic() - self._wall0)
+            # Never fall further behind than 50 ms of wall time: skip instead of spiralling.
+            if target - self.plant.time_s > 0.05 * rtf + self.dt_s:
+                self._sim0, self._wall0 = self.plant.time_s, time.monotonic()
+                target = self.plant.time_s + self.dt_s
+        else:
+            target = self.plant.time_s + 0.01  # as fast as possible, in 10 ms slices
+        while self.plant.time_s + 0.5 * self.dt_s < target:
+            self._step()
+
+    def _step(self):
+        timeout = self.p['command_timeout_s']
+        if self.last_motor_cmd_s is not None and not self.timed_out \
+                and self.plant.time_s - self.last_motor_cmd_s > timeout:
+            self.timed_out = True
+            self.motor_cmd = [0.0, 0.0]
+            self.get_logger().warning(f'no motor command for {timeout} s: motors stopped')
+        self.plant.step(self.motor_cmd, self.tilt_cmd_rad)
+        self._step_count += 1
+        n = self._step_count
+        e = self._every
+        due = [k for k in ('joint_state_rate_hz', 'wrench_rate_hz', 'imu_rate_hz', 'odom_rate_hz')
+               if n % e[k] == 0]
+        clock_due = n % e['clock_rate_hz'] == 0
+        if not due and not clock_due:
+            return
+        stamp = Time(seconds=self.plant.time_s).to_msg()
+        if clock_due:
+            self.pub_clock.publish(ClockMsg(clock=stamp))
+        if not due:
+            return
+        out = self.plant.output()  # ~100 us: built only when a stream is due
+        if 'joint_state_rate_hz' in due:
+            self._publish_joint_states(out, stamp)
+        if 'wrench_rate_hz' in due:
+            self._publish_wrenches(out, stamp)
+        if 'imu_rate_hz' in due:
+            self._publish_imu(out, stamp)
+        if 'odom_rate_hz' in due:
+            self._publish_odom(out, stamp)
+
+    def _publish_joint_states(self, out, stamp):
+        js = JointState()
+        js.header.stamp = stamp
+        js.header.frame_id = self.p['base_frame']
+        js.name = ['left_flap', 'right_flap', 'left_tilt', 'right_tilt']
+        fm, tm = out.flap_measured_rad, out.tilt_measured_rad
+        js.position = [float(fm[0]), float(fm[1]), float(tm[0]), float(tm[1])]
+        js.velocity = [float(v) for v in (*out.flap_rate_rad_s, *out.tilt_rate_rad_s)]
+        self.pub_js.publish(js)
+
+    def _publish_wrenches(self, out, stamp):
+        for i, side in enumerate(SIDES):
+            w = WrenchStamped()
+            w.header.stamp = stamp
+            w.header.frame_id = f'{side}_unit'
+            f, t = out.aero_force_unit_n[i], out.aero_torque_unit_nm[i]
+            w.wrench.force.x, w.wrench.force.y, w.wrench.force.z = float(f[0]), float(f[1]), float(f[2])
+            w.wrench.torque.x, w.wrench.torque.y, w.wrench.torque.z = float(t[0]), float(t[1]), float(t[2])
+            self.pub_wrench[i].publish(w)
+
+    def _publish_imu(self, out, stamp):
+        m = Imu()
+        m.header.stamp = stamp
+        m.header.frame_id = self.p['base_frame']
+        qx, qy, qz, qw = (float(v) for v in out.orientation_xyzw)
+        m.orientation.w, m.orientation.x, m.orientation.y, m.orientation.z = qw, qx, qy, qz
+        wx, wy, wz = (float(v) for v in out.imu_angular_velocity_rad_s)
+        m.angular_velocity.x, m.angular_velocity.y, m.angular_velocity.z = wx, wy, wz
+        ax, ay, az = (float(v) for v in out.imu_specific_force_mps2)
+        m.linear_acceleration.x, m.linear_acceleration.y, m.linear_acceleration.z = ax, ay, az
+        self.pub_imu.publish(m)
+
+    def _publish_odom(self, out, stamp):
+        m = Odometry()
+        m.header.stamp = stamp
+        m.header.frame_id = self.p['odom_frame']
+        m.child_frame_id = self.p['base_frame']
+        px, py, pz = (float(v) for v in out.position_m)
+        m.pose.pose.position.x, m.pose.pose.position.y, m.pose.pose.position.z = px, py, pz
+        qx, qy, qz, qw = (float(v) for v in out.orientation_xyzw)
+        o = m.pose.pose.orientation
+        o.w, o.x, o.y, o.z = qw, qx, qy, qz
+        # nav_msgs: the twist is expressed in child_frame_id (base_link).
+        vx, vy, vz = (float(v) for v in out.velocity_body_mps)
+        m.twist.twist.linear.x, m.twist.twist.linear.y, m.twist.twist.linear.z = vx, vy, vz
+        wx, wy, wz = (float(v) for v in out.angular_velocity_body_rad_s)
+        m.twist.twist.angular.x, m.twist.twist.angular.y, m.twist.twist.angular.z = wx, wy, wz
+        self.pub_odom.publish(m)
+
+    def _diagnostics(self):
+        now = time.monotonic()
+        wall = now - self._stats_wall
+        if wall > 0:
+            self.achieved_rtf = (self.plant.time_s - self._stats_sim) / wall
+        self._stats_wall, self._stats_sim = now, self.plant.time_s
+        st = DiagnosticStatus(name='sim: plant', hardware_id='tiltwing_sim')
+        st.level = DiagnosticStatus.WARN if self.timed_out else DiagnosticStatus.OK
+        st.message = 'motor command timeout: motors stopped' if self.timed_out else 'running'
+        st.values = [KeyValue(key='sim_time_s', value=f'{self.plant.time_s:.3f}'),
+                     KeyValue(key='achieved_real_time_factor', value=f'{self.achieved_rtf:.2f}'),
+                     KeyValue(key='requested_real_time_factor', value=f"{self.p['real_time_factor']}"),
+                     KeyValue(key='rejected_commands', value=str(self.rejections.total))]
+        arr = DiagnosticArray()
+        arr.header.stamp = Time(seconds=self.plant.time_s).to_msg()
+        arr.status = [st]
+        self.pub_diag.publish(arr)
+
+
+def main(args=None):
+    raise SystemExit(run_node(SimNode, args))
+
+
+if __name__ == '__main__':
+    main()

@@ -1,0 +1,69 @@
+"""The launch-file reader: what it starts is exactly what the XML says."""
+from pathlib import Path
+
+import pytest
+
+from tiltwing_common import launch_xml
+from tiltwing_common.launch_xml import LaunchError
+
+
+def write(tmp_path: Path, name: str, text: str) -> str:
+    p = tmp_path / name
+    p.write_text(text)
+    return str(p)
+
+
+def test_args_params_remaps_and_conditions(tmp_path):
+    params = write(tmp_path, 'p.yaml', '/**:\n  ros__parameters: {a: 1}\n')
+    inner = write(tmp_path, 'inner.launch.xml', f'''<launch>
+      <arg name="mode" default="x"/>
+      <node pkg="tiltwing_sim" exec="sim_node" name="sim_$(var mode)" namespace="robot">
+        <param from="{params}"/>
+        <param name="plant_mode" value="$(var mode)"/>
+        <remap from="a" to="b"/>
+      </node>
+    </launch>''')
+    outer = write(tmp_path, 'outer.launch.xml', f'''<launch>
+      <arg name="which" default="free"/>
+      <arg name="flag" default="false"/>
+      <include file="{inner}"><arg name="mode" value="$(var which)"/></include>
+      <node pkg="tiltwing_sim" exec="aero_study" if="$(var flag)"/>
+      <group unless="$(var flag)"><push-ros-namespace namespace="g"/>
+        <node pkg="tiltwing_sim" exec="rig_experiments" args="--out x --quick"/>
+      </group>
+    </launch>''')
+    nodes = launch_xml.load(outer, {'which': 'rig'})
+    assert [n.executable for n in nodes] == ['sim_node', 'rig_experiments']
+    sim, rig = nodes
+    assert sim.name == 'sim_rig' and sim.namespace == '/robot'
+    assert sim.params == {'plant_mode': 'rig'} and sim.params_files == [params]
+    assert sim.remaps == [('a', 'b')]
+    assert sim.ros_args() == ['--ros-args', '-r', '__node:=sim_rig', '-r', '__ns:=/robot',
+                              '--params-file', params, '-p', 'plant_mode:=rig', '-r', 'a:=b']
+    assert rig.namespace == '/g' and rig.args == ['--out', 'x', '--quick']
+    flagged = launch_xml.load(outer, {'flag': 'true'})
+    assert [n.executable for n in flagged] == ['sim_node', 'aero_study']
+
+
+@pytest.mark.parametrize('body, needle', [
+    ('<node pkg="p" exec="e"><env name="A" value="1"/></node>', '<env> inside <node> is not supported'),
+    ('<timer period="1"/>', 'element not supported'),
+    ('<node pkg="p" exec="$(var missing)"/>', "launch argument 'missing' is not set"),
+    ('<node pkg="p" exec="e" if="maybe"/>', "must be true or false"),
+    ('<arg name="x"/>', "argument 'x' has no default"),
+])
+def test_unsupported_or_wrong_files_fail_loudly(tmp_path, body, needle):
+    f = write(tmp_path, 'bad.launch.xml', f'<launch>{body}</launch>')
+    with pytest.raises(LaunchError, match=needle):
+        launch_xml.load(f)
+
+
+def test_installed_launch_files_resolve():
+    """The project's own launch files load and name executables that exist."""
+    for pkg, name in (('tiltwing_sim', 'sim.launch.xml'), ('tiltwing_sim', 'rig_experiments.launch.xml')):
+        nodes = launch_xml.load(launch_xml.resolve(pkg, name))
+        assert nodes
+        for n in nodes:
+            assert Path(n.executable_path()).exists()
+            for f in n.params_files:
+                assert Path(f).is_file()
