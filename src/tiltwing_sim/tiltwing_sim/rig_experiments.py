@@ -60,6 +60,7 @@ class RigExperiments(Node):
             self.t0 = t
         ph = ex.phase_of(t, self.plan, self.t0)
         if ph is None:
+            self.get_logger().info(f'series complete at simulated t = {t:.2f} s')
             self._finish()
             return
         idx, stage = ph

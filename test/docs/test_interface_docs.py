@@ -1,0 +1,36 @@
+"""docs/interfaces.md stays true to the graph contract and to the parameters the nodes declare."""
+from pathlib import Path
+import re
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[2]
+DOC = (ROOT / 'docs' / 'interfaces.md').read_text()
+CONTRACT = ROOT.parent / 'shared' / 'INTERFACE.md'
+
+
+@pytest.mark.skipif(not CONTRACT.exists(), reason='../shared/INTERFACE.md is not beside this clone')
+def test_every_contract_name_is_documented():
+    text = CONTRACT.read_text()
+    names = set(re.findall(r'`(/[a-z_/]+)`', text))
+    execs = set(re.findall(r'\| `tiltwing_\w+` \| `(\w+)` \|', text))
+    assert names and execs
+    missing = sorted(n for n in names | execs if f'`{n}`' not in DOC)
+    assert not missing, f'docs/interfaces.md does not mention: {missing}'
+
+
+def test_every_sim_parameter_is_documented():
+    from tiltwing_sim.sim_node import NODE_PARAMS, physical_param_specs
+    missing = [s.name for s in NODE_PARAMS + physical_param_specs() if f'`{s.name}`' not in DOC]
+    assert not missing, f'parameters missing from docs/interfaces.md: {missing}'
+
+
+def test_message_definitions_match_the_doc():
+    msgs = ROOT / 'src' / 'tiltwing_msgs'
+    for rel in ('msg/FlightMode.msg', 'msg/WingSync.msg', 'srv/SetMode.srv'):
+        for line in (msgs / rel).read_text().splitlines():
+            line = line.split('#')[0].strip()
+            if not line or line == '---':
+                continue
+            field = line.split()[-1].split('=')[0]
+            assert field in DOC, f'{rel}: field {field!r} is not in docs/interfaces.md'
