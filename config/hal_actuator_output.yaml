@@ -17,6 +17,8 @@
     tilt_limit_rad: 1.5707963267948966
     tilt_rate_rad_s: 8.0
     failsafe_latch: false
+    publish_tilt_joint_states: true   # left_tilt/right_tilt = the setpoints sent (no servo feedback)
+    base_frame: base_link
     esc:
       bidirectional: true
       neutral_us: 1500.0

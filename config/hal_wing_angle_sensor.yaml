@@ -13,6 +13,7 @@
     sensor_mode: master_controlled
     rate_hz: 1000.0
     busy_wait_us: 300.0
+    realtime_priority: 0       # 50 on the robot (root or CAP_SYS_NICE): p99 jitter << 200 µs
     max_retries: 2
     stale_after_failures: 10
     stale_timeout_s: 0.05
@@ -35,6 +36,7 @@
     sensor_mode: master_controlled
     rate_hz: 1000.0
     busy_wait_us: 300.0
+    realtime_priority: 0       # 50 on the robot (root or CAP_SYS_NICE): p99 jitter << 200 µs
     max_retries: 2
     stale_after_failures: 10
     stale_timeout_s: 0.05

@@ -5,10 +5,10 @@ import math
 import numpy as np
 import pytest
 
-from hal_testutil import angle_diff, run, sensor_rig
+from hal.hal_testutil import angle_diff, run, sensor_rig
 from tiltwing_hal.calibration import (CalibrationError, SensorCalibration, calibrate, fit_ellipse,
                                       zero_offset_from_hold, zero_offset_from_stroke)
-from tiltwing_hal.tle493d_emulator import flapping, hold, spin
+from tiltwing_hal.tle493d_emulator import flapping, spin
 
 REALISTIC = dict(offset_mT=(3.0, -2.0), scale=(1.08, 0.93), misalignment_rad=math.radians(4.0),
                  noise_mT=0.15, field_mT=60.0, mount_offset_rad=math.radians(10.0))

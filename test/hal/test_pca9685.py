@@ -135,3 +135,15 @@ def test_output_change_on_ack_glitches_per_byte():
     n = len(emu.log)
     drv.set_pulse(0, 1000e-6)
     assert [round(w * 1e6) for (_, ch, w, _) in emu.log[n:] if ch == 0] == [round(emu.width_us(0))]
+
+
+def test_verify_detects_a_chip_reset():
+    clock, emu, bus, drv = rig()
+    drv.init(50.0)
+    drv.set_pulse(0, 1500e-6)
+    assert drv.verify()
+    emu.power_loss(clock.now())
+    assert not drv.verify() and emu.width_s(0) == 0.0
+    drv.init(50.0)
+    drv.set_pulse(0, 1500e-6)
+    assert drv.verify() and emu.width_us(0) == pytest.approx(1500.0, abs=5.0)

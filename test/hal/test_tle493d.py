@@ -4,7 +4,7 @@ import math
 
 import pytest
 
-from hal_testutil import angle_diff, run, sensor_rig
+from hal.hal_testutil import angle_diff, run, sensor_rig
 from tiltwing_hal import tle493d as reg
 from tiltwing_hal.calibration import SensorCalibration
 from tiltwing_hal.emulated_bus import EmulatedBus, VirtualClock

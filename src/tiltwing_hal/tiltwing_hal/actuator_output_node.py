@@ -10,18 +10,23 @@ and every ``1 / update_rate_hz`` turns the core's output into pulse widths on
 the PCA9685 (only channels whose width changed are written). Publishes
 ``diagnostics``: state (arming / armed / failsafe with its reason), the pulses,
 rejected inputs, I2C errors, and with ``bus:=emulated`` the widths the emulated
-chip actually outputs on its (mis-tuned) oscillator.
+chip actually outputs on its (mis-tuned) oscillator; and ``wings/joint_states``
+with ``left_tilt``/``right_tilt`` (sensor-data QoS): the rate-limited tilt
+setpoints sent to the servos, which give no position feedback.
 """
 
 import math
+import signal
 import threading
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
+from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
 from tiltwing_common import qos
+from tiltwing_common.checks import RejectionThrottle
 from tiltwing_common.params import ParameterError, ParamSpec, declare
 from tiltwing_common.runtime import run_node
 
@@ -54,6 +59,9 @@ PARAMS = [
     ParamSpec('motor_rate_per_s', 8.0, 'motor command slew limit, 1/s', 0.1, 1000.0),
     ParamSpec('tilt_limit_rad', HALF_PI, 'tilt setpoints clamped to ±this, rad', 0.01, HALF_PI),
     ParamSpec('tilt_rate_rad_s', 8.0, 'tilt slew limit, rad/s', 0.1, 1000.0),
+    ParamSpec('publish_tilt_joint_states', True, 'publish left_tilt/right_tilt on wings/joint_states: the '
+              'rate-limited setpoint sent to the servos (hobby servos give no position feedback)', dynamic=False),
+    ParamSpec('base_frame', 'base_link', 'header.frame_id of the tilt joint states', dynamic=False),
     ParamSpec('failsafe_latch', False, 'after a failsafe, require a motor command within the deadband first'),
     ParamSpec('esc.bidirectional', True, 'bidirectional ESCs (forward flapping, reverse for the glide servo)',
               dynamic=False),
@@ -113,6 +121,7 @@ class ActuatorOutputNode(Node):
             raise ParameterError("parameter 'i2c_address' = 112 (0x70) is the PCA9685 all-call address")
 
         self.clock = RealClock()
+        self._rejections = RejectionThrottle(period_s=1.0)
         self.emu = None
         if p['bus'] == 'emulated':
             self.emu = Pca9685Emulator(address=p['i2c_address'], osc_true_hz=p['emulated_oscillator_hz'])
@@ -129,6 +138,8 @@ class ActuatorOutputNode(Node):
         self.core = ActuatorCore(escs=escs, servos=servos, limits=limits)
         self._lock = threading.Lock()
         self.core.start(self.clock.now())
+        self.core.drain_events()
+        self.get_logger().info(f'arming: ESCs at neutral for {limits.arm_time_s:.1f} s')
         self._written = {}
         self.i2c_errors = 0
         self.last_i2c_error = ''
@@ -137,6 +148,9 @@ class ActuatorOutputNode(Node):
         self.create_subscription(Float64MultiArray, 'actuators/motor_command', self._on_motor, qos.COMMAND)
         self.create_subscription(Float64MultiArray, 'actuators/tilt_command', self._on_tilt, qos.COMMAND)
         self.pub_diag = self.create_publisher(DiagnosticArray, 'diagnostics', 10)
+        self.pub_js = (self.create_publisher(JointState, 'wings/joint_states', qos.SENSOR)
+                       if p['publish_tilt_joint_states'] else None)
+        self._prev_tilts = None
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.create_timer(1.0 / p['update_rate_hz'], self._update, clock=steady)
         self.create_timer(1.0, self._diagnostics, clock=steady)
@@ -180,7 +194,9 @@ class ActuatorOutputNode(Node):
         self.get_logger().error(f'PCA9685: {self.last_i2c_error}', throttle_duration_sec=1.0)
 
     def _warn(self, topic, why):
-        self.get_logger().warning(f'{topic}: {why}', throttle_duration_sec=1.0)
+        # Throttled per distinct reason, so one fault never hides another.
+        if self._rejections.should_log(topic, why):
+            self.get_logger().warning(f'{topic}: {why}')
 
     def _on_motor(self, msg):
         with self._lock:
@@ -199,8 +215,13 @@ class ActuatorOutputNode(Node):
             out = self.core.update(self.clock.now())
             events = self.core.drain_events()
         self._last_out = out
+        if self.pub_js is not None:
+            self._publish_tilts(out)
         for _, text in events:
-            (self.get_logger().error if 'FAILSAFE' in text else self.get_logger().info)(text)
+            if 'FAILSAFE' in text:
+                self.get_logger().error(text)
+            else:
+                self.get_logger().info(text)
         if not self._chip_ok:
             self._chip_ok = self._init_chip()
             if not self._chip_ok:
@@ -216,7 +237,30 @@ class ActuatorOutputNode(Node):
             self._i2c_error(exc)
             self._chip_ok = False   # re-initialise (a power dip resets the chip to sleep)
 
+    def _publish_tilts(self, out):
+        now = self.clock.now()
+        js = JointState()
+        js.header.stamp = self.get_clock().now().to_msg()
+        js.header.frame_id = self.p['base_frame']
+        js.name = ['left_tilt', 'right_tilt']
+        js.position = [float(out.tilts[0]), float(out.tilts[1])]
+        if self._prev_tilts is not None and now > self._prev_tilts[0]:
+            dt = now - self._prev_tilts[0]
+            js.velocity = [(out.tilts[i] - self._prev_tilts[1][i]) / dt for i in range(2)]
+        self._prev_tilts = (now, out.tilts)
+        self._safe_publish(self.pub_js, js)
+
     def _diagnostics(self):
+        if self._chip_ok:
+            try:
+                if not self.pca.verify():
+                    self.get_logger().error('PCA9685 lost its set-up (reset or power dip): re-initialising')
+                    self.i2c_errors += 1
+                    self.last_i2c_error = 'chip found reset'
+                    self._chip_ok = False
+            except I2CError as exc:
+                self._i2c_error(exc)
+                self._chip_ok = False
         out = self._last_out
         st = DiagnosticStatus(name='actuator_output: ESCs and tilt servos', hardware_id=self.hardware_id)
         if out is None:
@@ -246,10 +290,21 @@ class ActuatorOutputNode(Node):
         arr = DiagnosticArray()
         arr.header.stamp = self.get_clock().now().to_msg()
         arr.status = [st]
-        self.pub_diag.publish(arr)
+        self._safe_publish(self.pub_diag, arr)
+
+    def _safe_publish(self, pub, msg):
+        """Publish unless the context is already shut down (SIGINT arrives mid-callback)."""
+        if not self.context.ok():
+            return
+        try:
+            pub.publish(msg)
+        except Exception:  # noqa: BLE001 - RCLError once the context went away
+            if self.context.ok():
+                raise
 
     def close(self):
         """Motors to neutral before the process goes (the PCA9685 keeps its last pulses)."""
+        signal.signal(signal.SIGINT, signal.SIG_IGN)  # a second SIGINT must not cut the teardown
         if self.core is None:
             return
         try:

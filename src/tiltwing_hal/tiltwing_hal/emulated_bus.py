@@ -103,7 +103,11 @@ class EmulatedBus(I2CBus):
         if isinstance(self.clock, VirtualClock):
             self.clock.advance(duration)
         elif self.realtime:
+            # a real i2c-dev transfer blocks in the kernel: sleep through most of it, spin the end
             end = t0 + duration
+            rest = end - self.clock.now() - 60e-6
+            if rest > 0:
+                time.sleep(rest)
             while self.clock.now() < end:
                 pass
 

@@ -137,6 +137,11 @@ class Pca9685:
                            f'(PRE_SCALE 0x{back:02X}, MODE1 0x{mode1:02X})')
         self.initialised = True
 
+    def verify(self) -> bool:
+        """True if the chip still runs with our set-up (a supply dip resets it to sleep)."""
+        mode1 = self._r(MODE1)[0]
+        return (not mode1 & MODE1_SLEEP) and bool(mode1 & MODE1_AI) and self._r(PRE_SCALE)[0] == self.prescale
+
     def counts_for(self, width_s: float) -> int:
         return int(round(width_s / self.tick_s))
 

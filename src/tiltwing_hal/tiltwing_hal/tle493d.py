@@ -53,7 +53,6 @@ general-call address 0x00 twice, then ≥ 30 µs; then configuration.
 
 from __future__ import annotations
 
-import math
 from collections import deque
 from dataclasses import dataclass, field
 
@@ -374,7 +373,8 @@ class Health:
     bus_errors: int = 0
     retries: int = 0
     parity_errors: int = 0
-    invalid_frames: int = 0      # T bit, FF/CF flags, ID mismatch, conversion not done
+    invalid_frames: int = 0      # T bit, FF/CF flags, ID mismatch
+    conversion_pending: int = 0  # read before the conversion completed (PD0/PD3 clear)
     repeated_frames: int = 0     # same FRM as last time (no new conversion)
     missed_frames: int = 0       # FRM advanced by more than 1
     stuck_frame_faults: int = 0
@@ -523,7 +523,9 @@ class Tle493dDriver:
         self._event(f'configured: Config=0x{cfg:02X} MOD1=0x{mod1:02X} Ver=0x{self.version:02X}')
         if not (self.settings.mode == 'master_controlled' and self.settings.trigger == 'before_msb'):
             # prime: the frame now in the registers predates the configuration (and in
-            # master-controlled mode this read triggers the first conversion)
+            # master-controlled mode this read triggers the first conversion). The read-back
+            # above may itself have triggered one: let it finish first.
+            self.clock.sleep(self.settings.conversion_time_s)
             prime = decode_frame(self.bus.read(self.settings.address, FRAME_BYTES))
             self._last_frm = prime.frame_counter
             self._last_read_end = self.clock.now()
@@ -569,6 +571,12 @@ class Tle493dDriver:
         if not self.configured:
             if not self.start():
                 return self._failed(now, 'not configured')
+        s = self.settings
+        if s.mode == 'master_controlled' and s.trigger == 'after_reg05' and self._last_read_end is not None:
+            # the conversion triggered by the previous read must be done before this read
+            wait = self._last_read_end + s.conversion_time_s - self.clock.now()
+            if wait > 0:
+                self.clock.sleep(wait)
         t0 = self.clock.now()
         raw = self._read_frame()
         t1 = self.clock.now()
@@ -594,8 +602,7 @@ class Tle493dDriver:
                 self._event(f'sensor flags lost (Diag=0x{frame.diag:02X}): reconfiguring')
             return self._failed(t1, 'invalid frame')
         if not frame.conversion_done:
-            h.invalid_frames += 1
-            h.last_error = 'conversion not complete'
+            h.conversion_pending += 1
             self._last_read_end = t1
             return self._failed(t1, 'conversion not complete')
         frm = frame.frame_counter

@@ -315,7 +315,9 @@ class Tle493dEmulator(I2CDevice):
             diag = self.regs[reg.REG_DIAG] & ~(reg.DIAG_PD0 | reg.DIAG_PD3)
             self.regs[reg.REG_DIAG] = diag  # data registers not yet updated
         data = bytearray(self._stream(start, n))
-        if mcm and self.trigger in (reg.TRIG_AFTER_REG05, 0b11) and start <= reg.REG_TEMP2 < start + n:
+        if mcm and self.trigger in (reg.TRIG_AFTER_REG05, 0b11) and start <= reg.REG_TEMP2 < start + n \
+                and self._pending is None:
+            # a trigger while the ADC is still converting is ignored
             self._pending = t + duration + extra + self.conversion_time_s
         flip = self.parity_error_count > 0 or (
             self.parity_error_probability and self.rng.random() < self.parity_error_probability)

@@ -18,7 +18,9 @@ trajectory and fault injection, so the node runs for real without hardware.
 """
 
 import math
+import os
 import re
+import signal
 import threading
 import time
 
@@ -60,6 +62,8 @@ PARAMS = [
     ParamSpec('conversion_time_s', 175e-6, 'sensor conversion time, s (stamps; emulated sensor speed)',
               20e-6, 5e-3, dynamic=False),
     ParamSpec('rate_hz', 1000.0, 'sampling (and publishing) rate, Hz; the paper polled at 317 Hz', 317.0, 5000.0),
+    ParamSpec('realtime_priority', 0, 'SCHED_FIFO priority of the sampling thread (0 = normal scheduling; '
+              'needs root or CAP_SYS_NICE)', 0, 99, dynamic=False),
     ParamSpec('busy_wait_us', 300.0, 'spin this long before each deadline instead of sleeping, µs (jitter vs CPU)',
               0.0, 5000.0),
     ParamSpec('calibration_file', '', "calibration YAML from wing_angle_calibrate ('' = zero_offset_rad/direction)",
@@ -187,6 +191,9 @@ class WingAngleSensorNode(Node):
         self._last_sample_t = None
         self._overruns = 0
         self._published = 0
+        self._offset_ns = None
+        self._offset_t = 0.0
+        self._last_stamp_ns = None
 
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.create_timer(p['diagnostics_period_s'], self._diagnostics, clock=steady)
@@ -242,6 +249,13 @@ class WingAngleSensorNode(Node):
     def _loop(self):
         drv = self.driver
         clock = self.clock
+        prio = self.p['realtime_priority']
+        if prio > 0:
+            try:
+                os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(prio))  # this thread only
+                self.get_logger().info(f'sampling thread: SCHED_FIFO priority {prio}')
+            except (OSError, AttributeError) as exc:
+                self.get_logger().warning(f'realtime_priority {prio} not granted ({exc}): normal scheduling')
         if not drv.start():
             self.get_logger().error(f'sensor configuration failed ({drv.health.last_error}); retrying while polling')
         next_t = clock.now()
@@ -258,13 +272,20 @@ class WingAngleSensorNode(Node):
                 self._apply_fault(kind, arg, now)
             sample = drv.poll()
             if sample is not None and not drv.health.stale:
-                self._publish(sample, field_n % self.p['field_every_n'] == 0)
+                try:
+                    self._publish(sample, field_n % self.p['field_every_n'] == 0)
+                except Exception:  # noqa: BLE001 - the context is gone: the process is stopping
+                    if not self.context.ok():
+                        break
+                    raise
                 field_n += 1
             else:
                 drv.check_stale(clock.now())
-            for t_ev, text in drv.drain_events():
-                self.get_logger().warning(text) if 'stale' in text or 'reset' in text or 'stuck' in text \
-                    else self.get_logger().info(text)
+            for _, text in drv.drain_events():
+                if 'stale' in text or 'reset' in text or 'stuck' in text or 'failed' in text:
+                    self.get_logger().warning(text)
+                else:
+                    self.get_logger().info(text)
             with self._lock:
                 self._window_polls += 1
                 if sample is not None:
@@ -274,21 +295,42 @@ class WingAngleSensorNode(Node):
                         del self._intervals[:-5000]
                     self._last_sample_t = sample.t
             now = clock.now()
-            if now > next_t + period:
-                self._overruns += 1
-                next_t = now
-                continue
+            if now > next_t:
+                # late: drop the missed ticks instead of polling back-to-back (a read right
+                # after the previous one would find the conversion still running)
+                missed = int((now - next_t) / period) + 1
+                self._overruns += missed
+                next_t += missed * period
             margin = self.p['busy_wait_us'] * 1e-6
-            rest = next_t - now - margin
+            if prio > 0:
+                margin = min(margin, 50e-6)  # real-time wake-ups are prompt; a long spin would starve DDS
+            rest = next_t - clock.now() - margin
             if rest > 0:
                 time.sleep(rest)
             while clock.now() < next_t:
                 pass
 
+    def _clock_offset_ns(self) -> int:
+        """ROS time minus the sampling clock, from the tightest of a few paired reads."""
+        best = None
+        for _ in range(5):
+            a = self.clock.now()
+            r = self.get_clock().now().nanoseconds
+            b = self.clock.now()
+            if best is None or b - a < best[0]:
+                best = (b - a, r - int(0.5 * (a + b) * 1e9))
+        return best[1]
+
     def _stamp(self, t_meas: float):
-        ros_now = self.get_clock().now().nanoseconds
-        age_ns = int((self.clock.now() - t_meas) * 1e9)
-        return Time(nanoseconds=ros_now - age_ns).to_msg()
+        """Measurement time on the ROS clock; strictly increasing."""
+        now = self.clock.now()
+        if self._offset_ns is None or now - self._offset_t > 1.0:
+            self._offset_ns, self._offset_t = self._clock_offset_ns(), now
+        ns = int(t_meas * 1e9) + self._offset_ns
+        if self._last_stamp_ns is not None and ns <= self._last_stamp_ns:
+            ns = self._last_stamp_ns + 1
+        self._last_stamp_ns = ns
+        return Time(nanoseconds=ns).to_msg()
 
     def _publish(self, s, with_field: bool):
         stamp = self._stamp(s.t)
@@ -347,22 +389,35 @@ class WingAngleSensorNode(Node):
             'stale': str(h.stale).lower(),
             'read_errors': str(h.read_errors), 'nacks': str(h.nacks), 'timeouts': str(h.timeouts),
             'bus_errors': str(h.bus_errors), 'retries': str(h.retries),
-            'parity_errors': str(h.parity_errors), 'invalid_frames': str(h.invalid_frames),
+            'parity_errors': str(h.parity_errors), 'invalid_frames': str(h.invalid_frames), 'conversion_pending': str(h.conversion_pending),
             'repeated_frames': str(h.repeated_frames), 'missed_frames': str(h.missed_frames),
             'stuck_frame_faults': str(h.stuck_frame_faults), 'resets_detected': str(h.resets_detected),
             'reconfigurations': str(h.reconfigurations), 'stale_events': str(h.stale_events),
             'recoveries': str(h.recoveries),
             'last_recovery_ms': f'{h.last_recovery_s * 1e3:.1f}' if h.last_recovery_s == h.last_recovery_s else '',
             'good_samples': str(h.good_samples), 'published': str(self._published),
-            'overruns': str(self._overruns), 'last_error': h.last_error,
+            'missed_ticks': str(self._overruns), 'last_error': h.last_error,
         }
         st.values = [KeyValue(key=k, value=v) for k, v in vals.items()]
         arr = DiagnosticArray()
         arr.header.stamp = self.get_clock().now().to_msg()
         arr.status = [st]
-        self.pub_diag.publish(arr)
+        self._safe_publish(self.pub_diag, arr)
+
+    def _safe_publish(self, pub, msg):
+        """Publish unless the context is already shut down (SIGINT arrives mid-callback)."""
+        if not self.context.ok():
+            return
+        try:
+            pub.publish(msg)
+        except Exception:  # noqa: BLE001 - RCLError once the context went away
+            if self.context.ok():
+                raise
 
     def close(self):
+        # run_node calls this while tearing down after the first SIGINT: a second one
+        # (process supervisors often send it) must not interrupt the teardown.
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
         self._running = False
         if self._thread.is_alive():
             self._thread.join(timeout=2.0)

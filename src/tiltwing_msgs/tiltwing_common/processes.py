@@ -23,6 +23,7 @@ class ManagedProcess:
         self.proc = subprocess.Popen(argv, env=env, stdout=out, stderr=subprocess.STDOUT,
                                      start_new_session=True)
         self._pump = None
+        self._interrupted = False
         if self._log is None:
             self._pump = threading.Thread(target=self._prefix_output, daemon=True)
             self._pump.start()
@@ -44,13 +45,24 @@ class ManagedProcess:
                 return f.read().decode(errors='replace')
         return ''
 
+    def interrupt(self):
+        """Send SIGINT once (a second SIGINT during a node's teardown would abort it)."""
+        if self.proc.poll() is None and not self._interrupted:
+            self._interrupted = True
+            try:
+                self.proc.send_signal(signal.SIGINT)
+            except ProcessLookupError:
+                pass
+
     def stop(self, timeout_s: float = 10.0) -> int:
         """Ask the process to stop (SIGINT), escalate if it does not; return its exit code."""
-        for sig, wait_s in ((signal.SIGINT, timeout_s), (signal.SIGTERM, 3.0), (signal.SIGKILL, 3.0)):
+        self.interrupt()
+        for sig, wait_s in ((None, timeout_s), (signal.SIGTERM, 3.0), (signal.SIGKILL, 3.0)):
             if self.proc.poll() is not None:
                 break
             try:
-                self.proc.send_signal(sig)
+                if sig is not None:
+                    self.proc.send_signal(sig)
             except ProcessLookupError:
                 break
             try:
@@ -97,11 +109,7 @@ class ProcessGroup:
     def stop_all(self) -> Dict[str, int]:
         # Ask all at once (reverse start order: consumers before producers), then reap.
         for p in reversed(self.procs):
-            if p.returncode is None:
-                try:
-                    p.proc.send_signal(signal.SIGINT)
-                except ProcessLookupError:
-                    pass
+            p.interrupt()
         for p in reversed(self.procs):
             self.exit_codes[p.label] = p.stop()
         return self.exit_codes

@@ -3,6 +3,7 @@
 The PyPI rclpy build aborts a process that exits while an executor or a spin thread is
 still alive, so every node's `main()` and every client goes through these helpers.
 """
+import signal
 import sys
 import threading
 from typing import Callable, Optional
@@ -34,6 +35,8 @@ def run_node(factory: Callable[[], Node], args: Optional[list] = None) -> int:
         print(f'error: {exc}', file=sys.stderr)
         code = 2
     finally:
+        # A second Ctrl-C while tearing down must not abort the shutdown half-way.
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
         executor.shutdown()
         if node is not None:
             close = getattr(node, 'close', None)
