@@ -19,9 +19,8 @@ os.environ.pop('ROS_STATIC_PEERS', None)
 _LOCK_DIR = Path('/tmp/tiltwing-ros-domains')
 
 
-@pytest.fixture
-def ros_domain():
-    """A ROS_DOMAIN_ID no other test (in this or another run) holds; released afterwards."""
+def _domain_lock():
+    """Generator: yields a free domain id while holding its lock; closing it releases it."""
     _LOCK_DIR.mkdir(exist_ok=True)
     for domain in range(1, 102):
         f = open(_LOCK_DIR / f'{domain}.lock', 'w')
@@ -40,9 +39,37 @@ def ros_domain():
 
 
 @pytest.fixture
+def ros_domain():
+    """A ROS_DOMAIN_ID no other test (in this or another run) holds; released afterwards."""
+    yield from _domain_lock()
+
+
+@pytest.fixture
 def ros_graph(ros_domain, tmp_path):
     graph = RosGraph(ros_domain, tmp_path)
     try:
         yield graph
     finally:
         graph.close()
+
+
+@pytest.fixture
+def ros_graph_factory(tmp_path):
+    """Several graphs one after the other in one test, each in its own private domain."""
+    import contextlib
+    counter = [0]
+
+    @contextlib.contextmanager
+    def make():
+        counter[0] += 1
+        domain_cm = _domain_lock()
+        domain = next(domain_cm)
+        log_dir = tmp_path / f'graph{counter[0]}'
+        log_dir.mkdir()
+        graph = RosGraph(domain, log_dir)
+        try:
+            yield graph
+        finally:
+            graph.close()
+            domain_cm.close()
+    return make

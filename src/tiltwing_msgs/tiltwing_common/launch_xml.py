@@ -79,8 +79,11 @@ class NodeAction:
 
 
 def _pkg_share(pkg: str) -> str:
-    from ament_index_python.packages import get_package_share_directory
-    return get_package_share_directory(pkg)
+    from ament_index_python.packages import PackageNotFoundError, get_package_share_directory
+    try:
+        return get_package_share_directory(pkg)
+    except PackageNotFoundError:
+        raise LaunchError(f'package {pkg!r} not found (is the workspace built and sourced?)') from None
 
 
 class _Context:
