@@ -123,3 +123,31 @@ def run_servo(plant, servos, setpoints: Callable[[float], Sequence[float]], dura
         log.command.append(tuple(cmd))
         log.state.append(tuple(r.state for r in res))
     return log
+
+
+def rig_mean_wrench(motor, tilt_rad, settle_s: float = 0.4, cycles: int = 4, overrides=None):
+    """Cycle-averaged aerodynamic wrench (2, 6) of each unit in its frame S on the simulated rig.
+
+    Each unit is averaged over exactly ``cycles`` of its own crank revolutions after settling.
+    """
+    plant = make_plant(overrides or {})
+    plant.reset(tilt_rad=tuple(tilt_rad))
+    for _ in range(int(round(settle_s / plant.dt_s))):
+        plant.step(motor, tilt_rad)
+    crank = (lambda: list(plant.crank_rad)) if hasattr(plant, 'crank_rad') else (lambda: list(plant._psi))
+    start = crank()
+    acc = np.zeros((2, 6))
+    n = np.zeros(2)
+    done = [False, False]
+    for _ in range(200000):
+        plant.step(motor, tilt_rad)
+        w = plant.unit_wrench()
+        for k in (0, 1):
+            if not done[k]:
+                acc[k] += w[k]
+                n[k] += 1
+                if crank()[k] - start[k] >= cycles * 2.0 * math.pi:
+                    done[k] = True
+        if all(done):
+            break
+    return acc / n[:, None]

@@ -19,9 +19,14 @@ def test_every_contract_name_is_documented():
     assert not missing, f'docs/interfaces.md does not mention: {missing}'
 
 
-def test_every_sim_parameter_is_documented():
+def test_every_node_parameter_is_documented():
+    from tiltwing_control import dihedral_servo_node, mode_manager_node, wing_sync_node
+    from tiltwing_hal import actuator_output_node, wing_angle_sensor_node
     from tiltwing_sim.sim_node import NODE_PARAMS, physical_param_specs
-    missing = [s.name for s in NODE_PARAMS + physical_param_specs() if f'`{s.name}`' not in DOC]
+    specs = (NODE_PARAMS + physical_param_specs() + wing_sync_node.all_params()
+             + mode_manager_node.all_params() + dihedral_servo_node.all_params()
+             + wing_angle_sensor_node.PARAMS + actuator_output_node.PARAMS)
+    missing = [s.name for s in specs if f'`{s.name}`' not in DOC]
     assert not missing, f'parameters missing from docs/interfaces.md: {missing}'
 
 
@@ -34,3 +39,11 @@ def test_message_definitions_match_the_doc():
                 continue
             field = line.split()[-1].split('=')[0]
             assert field in DOC, f'{rel}: field {field!r} is not in docs/interfaces.md'
+
+
+def test_generated_parameter_tables_are_current():
+    import importlib.util
+    spec = importlib.util.spec_from_file_location('param_table', ROOT / 'tools' / 'param_table.py')
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    assert mod.render(DOC) == DOC, 'run: python tools/param_table.py docs/interfaces.md'

@@ -28,8 +28,9 @@ Geometry: with the stroke plane tilted by beta, a leading edge at phi has the di
 from __future__ import annotations
 
 import math
+from collections import deque
 from dataclasses import dataclass
-from typing import Optional
+from typing import Deque, Optional, Tuple
 
 from .validation import check_choice, check_finite, check_positive, check_range, check_time
 
@@ -67,8 +68,9 @@ class DihedralServoConfig:
     phi_max_rad: float = 80.0 * DEG
     command_max: float = 0.6                     # |command| limit in glide
     # --- paper: P with deadzone
-    paper_kp_per_rad: float = 1.5
+    paper_kp_per_rad: float = 2.0
     paper_deadzone_rad: float = 10.0 * DEG
+    paper_command_max: float = 1.0
     # --- improved
     hold_band_rad: float = 1.5 * DEG             # leave HOLD above this error
     settle_band_rad: float = 0.6 * DEG           # enter HOLD below this error ...
@@ -83,11 +85,16 @@ class DihedralServoConfig:
     speed_per_command_rad_s: float = 260.0       # d(phi_dot)/d(command) above the Coulomb level
     speed_gain: float = 0.01                     # command per rad/s of speed error
     moving_speed_rad_s: float = 0.2              # faster than this: the wing is moving
-    integral_gain_per_rad_s: float = 0.5
-    integral_max: float = 0.12
-    integral_zone_rad: float = 5.0 * DEG          # integrate only this close to the setpoint
-    speed_filter_s: float = 0.004                # first-order filter of the differentiated phi
-    # Online branch (mechanism sign) check.
+    integral_gain_per_rad_s: float = 0.3         # load integral: command per rad of speed error
+    integral_max: float = 0.4                    # load bias limit (6 m/s wind needs ~0.2-0.3)
+    hold_creep_gain: float = 10.0                # load bias gain (command per rad*s) while creeping in HOLD
+    estimation_window_s: float = 0.012          # phi and phi_dot from a line fit over this window
+    motion_window_s: float = 0.02                # stuck = moved less than motion_threshold in this window
+    motion_threshold_rad: float = 0.6 * DEG
+    # Online branch (mechanism sign) check, near the stroke reversals only.
+    stroke_min_rad: float = -95.0 * DEG
+    stroke_max_rad: float = 95.0 * DEG
+    dead_point_zone_rad: float = 8.0 * DEG
     branch_check_command: float = 0.2
     branch_check_samples: int = 8
 
@@ -95,9 +102,13 @@ class DihedralServoConfig:
         check_choice('variant', self.variant, ('paper', 'improved'))
         check_range('phi_min_rad', self.phi_min_rad, -math.pi, 0.0)
         check_range('phi_max_rad', self.phi_max_rad, 0.0, math.pi)
+        check_range('stroke_min_rad', self.stroke_min_rad, -math.pi, self.phi_min_rad)
+        check_range('stroke_max_rad', self.stroke_max_rad, self.phi_max_rad, math.pi)
+        check_range('dead_point_zone_rad', self.dead_point_zone_rad, 0.0, math.pi / 4)
         check_range('command_max', self.command_max, 0.0, 1.0)
         check_range('paper_kp_per_rad', self.paper_kp_per_rad, 0.0, 100.0)
         check_range('paper_deadzone_rad', self.paper_deadzone_rad, 0.0, math.pi / 2)
+        check_range('paper_command_max', self.paper_command_max, 0.0, 1.0)
         check_range('hold_band_rad', self.hold_band_rad, 0.0, math.pi / 4)
         check_range('settle_band_rad', self.settle_band_rad, 0.0, self.hold_band_rad)
         for name in ('settle_speed_rad_s', 'position_gain_per_s', 'max_speed_rad_s', 'braking_accel_rad_s2',
@@ -108,8 +119,10 @@ class DihedralServoConfig:
             check_range(name, getattr(self, name), 0.0, 1.0)
         check_range('kick_ramp_per_s', self.kick_ramp_per_s, 0.0, 1e3)
         check_range('integral_gain_per_rad_s', self.integral_gain_per_rad_s, 0.0, 1e3)
-        check_range('integral_zone_rad', self.integral_zone_rad, 0.0, math.pi)
-        check_range('speed_filter_s', self.speed_filter_s, 0.0, 1.0)
+        check_range('hold_creep_gain', self.hold_creep_gain, 0.0, 1e4)
+        check_range('estimation_window_s', self.estimation_window_s, 0.0, 1.0)
+        check_range('motion_window_s', self.motion_window_s, 0.0, 1.0)
+        check_range('motion_threshold_rad', self.motion_threshold_rad, 0.0, math.pi / 4)
         if not (1 <= int(self.branch_check_samples) <= 1000):
             raise ValueError(f'branch_check_samples = {self.branch_check_samples} outside the allowed range [1, 1000]')
 
@@ -144,6 +157,9 @@ class DihedralServo:
         self._setpoint: Optional[float] = None
         self._against = 0
         self._last_cmd = 0.0
+        self._near_dead_point_t: Optional[float] = None
+        self._hist: Deque[Tuple[float, float]] = deque()
+        self._moving = False
 
     def clamp_setpoint(self, phi_sp: float) -> float:
         c = self.config
@@ -157,15 +173,42 @@ class DihedralServo:
         phi = check_range('phi_rad', phi_rad, -math.pi, math.pi)
         sp = check_range('setpoint_rad', setpoint_rad, c.phi_min_rad, c.phi_max_rad)
         dt = 0.0 if self._t is None else t - self._t
-        # Speed: measured, or differentiated and filtered.
+        # Position and speed from a least-squares line over the last few samples (the raw
+        # difference quotient of a noisy sensor is useless at these speeds); motion from the
+        # displacement over a longer window.
+        self._hist.append((t, phi))
+        horizon = max(c.estimation_window_s, c.motion_window_s)
+        while self._hist and t - self._hist[0][0] > horizon + 1e-9:
+            self._hist.popleft()
+        win = [(ti, pi) for ti, pi in self._hist if t - ti <= c.estimation_window_s + 1e-9]
+        phi_f = phi
+        if len(win) >= 3:
+            ts = [ti - t for ti, _ in win]
+            ps = [pi for _, pi in win]
+            n = len(win)
+            mt, mp = sum(ts) / n, sum(ps) / n
+            stt = sum((ti - mt) ** 2 for ti in ts)
+            slope = sum((ti - mt) * (pi - mp) for ti, pi in zip(ts, ps)) / stt if stt > 0 else 0.0
+            phi_f = mp - slope * mt
+            self._speed = slope
+        elif self._phi is not None and dt > 0.0:
+            self._speed = (phi - self._phi) / dt
         if speed_rad_s is not None:
             self._speed = check_range('speed_rad_s', speed_rad_s, -1e4, 1e4)
-        elif self._phi is not None and dt > 0.0:
-            raw = (phi - self._phi) / dt
-            a = dt / (dt + c.speed_filter_s) if c.speed_filter_s > 0 else 1.0
-            self._speed += a * (raw - self._speed)
-        # Online branch check: a sizeable command and the wing moving steadily the other way.
-        if abs(self._last_cmd) >= c.branch_check_command and abs(self._speed) > 5 * c.moving_speed_rad_s:
+        old = [pi for ti, pi in self._hist if t - ti >= c.motion_window_s - 1e-9]
+        if old:
+            self._moving = abs(phi_f - old[-1]) > c.motion_threshold_rad
+        else:
+            self._moving = abs(self._speed) > c.moving_speed_rad_s
+        # Online branch check: the crank can only have changed half-turn if the wing went
+        # through a stroke reversal (a dead point). Only then does a sizeable command with the
+        # wing moving steadily the other way mean a flipped sign (elsewhere it is a load).
+        if phi > c.stroke_max_rad - c.dead_point_zone_rad or phi < c.stroke_min_rad + c.dead_point_zone_rad:
+            self._near_dead_point_t = t
+        recent = self._near_dead_point_t is not None and t - self._near_dead_point_t < 0.5
+        if not recent:
+            self._against = 0
+        elif abs(self._last_cmd) >= c.branch_check_command and abs(self._speed) > 5 * c.moving_speed_rad_s:
             if (self._speed > 0) != (self._last_cmd * self.branch > 0):
                 self._against += 1
                 if self._against >= c.branch_check_samples:
@@ -175,14 +218,12 @@ class DihedralServo:
             else:
                 self._against = 0
         self._t, self._phi = t, phi
-        if self._setpoint is not None and abs(sp - self._setpoint) > c.hold_band_rad:
-            # New setpoint: the learned holding bias belonged to the old position.
-            self._integral = 0.0
         self._setpoint = sp
-        err = sp - phi
+        err = sp - phi_f
         if c.variant == 'paper':
+            err = sp - phi          # the paper's controller acts on the raw reading
             u_phi = 0.0 if abs(err) <= c.paper_deadzone_rad else c.paper_kp_per_rad * err
-            u_phi = max(-c.command_max, min(c.command_max, u_phi))
+            u_phi = max(-c.paper_command_max, min(c.paper_command_max, u_phi))
             state = 'paper'
         else:
             u_phi, state = self._improved(err, dt)
@@ -199,29 +240,34 @@ class DihedralServo:
                 self._state = 'move'
                 self._kick = c.breakaway_command
             else:
-                return max(-c.integral_max, min(c.integral_max, self._integral)), 'hold'
-        # MOVE
+                # Static friction holds the wing with the learned load bias. If an external load
+                # makes it creep away from the setpoint, strengthen the bias -- only while it
+                # creeps, never while it is stuck (integrating against stiction is what hunts).
+                creeping_away = self._moving and speed * err < 0.0
+                if creeping_away and dt > 0.0:
+                    self._integral += c.hold_creep_gain * err * dt
+                    self._integral = max(-c.integral_max, min(c.integral_max, self._integral))
+                return self._integral, 'hold'
+        # MOVE: position loop -> speed reference (braking-limited) -> speed loop with friction
+        # and back-EMF feed-forward and an integral that learns the external load.
         sgn = 1.0 if err >= 0 else -1.0
         v_ref = sgn * min(c.max_speed_rad_s, math.sqrt(2.0 * c.braking_accel_rad_s2 * aerr),
                           c.position_gain_per_s * aerr)
-        ff = 0.0
-        if abs(v_ref) > 0.0:
-            ff = math.copysign(c.coulomb_command, v_ref) * min(1.0, aerr / max(c.hold_band_rad, 1e-6)) \
-                + v_ref / c.speed_per_command_rad_s
-        u = ff + c.speed_gain * (v_ref - speed)
-        if dt > 0.0 and aerr < c.integral_zone_rad:
-            self._integral += c.integral_gain_per_rad_s * err * dt
+        ff = math.copysign(c.coulomb_command, v_ref) * min(1.0, aerr / max(c.hold_band_rad, 1e-6)) \
+            + v_ref / c.speed_per_command_rad_s
+        v_err = v_ref - speed
+        if dt > 0.0:
+            self._integral += c.integral_gain_per_rad_s * v_err * dt
             self._integral = max(-c.integral_max, min(c.integral_max, self._integral))
-        u += self._integral
-        moving = abs(speed) > c.moving_speed_rad_s
-        if not moving and aerr > c.settle_band_rad:
-            # Stuck: kick (growing) in the direction of the error until it breaks away.
-            u = sgn * max(u * sgn, self._kick)
+        u = ff + c.speed_gain * v_err + self._integral
+        if not self._moving and aerr > c.settle_band_rad:
+            # Stuck: breakaway kick (growing until it moves) on top of what holds the load.
+            u = sgn * max(u * sgn, self._kick + self._integral * sgn)
             if dt > 0.0:
                 self._kick = min(c.kick_max, self._kick + c.kick_ramp_per_s * dt)
         else:
             self._kick = c.breakaway_command
-        if aerr < c.settle_band_rad and abs(speed) < c.settle_speed_rad_s:
+        if aerr < c.settle_band_rad and not self._moving:
             self._state = 'hold'
-            return max(-c.integral_max, min(c.integral_max, self._integral)), 'hold'
+            return self._integral, 'hold'
         return max(-c.command_max, min(c.command_max, u)), 'move'

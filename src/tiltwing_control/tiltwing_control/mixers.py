@@ -118,7 +118,10 @@ class PolynomialUnitModel:
                              'throttle [0, 1]')
 
     def _poly(self, u: float) -> float:
-        return sum(c * u ** k for k, c in enumerate(self.thrust_coeffs_n))
+        acc = 0.0
+        for c in reversed(self.thrust_coeffs_n):     # Horner
+            acc = acc * u + c
+        return acc
 
     @property
     def max_thrust_n(self) -> float:
@@ -126,7 +129,7 @@ class PolynomialUnitModel:
 
     def thrust_n(self, throttle: float) -> float:
         u = min(abs(float(throttle)), 1.0)
-        return max(self._poly(u) - self._poly(0.0), 0.0) if u > 0.0 else 0.0
+        return max(self._poly(u) - self.thrust_coeffs_n[0], 0.0) if u > 0.0 else 0.0
 
     def throttle_for_thrust(self, thrust_n: float) -> float:
         """Inverse of ``thrust_n`` on [0, 1] (bisection; monotonic by construction), clamped."""
@@ -284,12 +287,16 @@ def glide_body_wrench(geometry: Geometry, aero: GlideAeroModel, tilts: Sequence[
     total = np.zeros(6)
     for side, s, beta, gam in (('left', 1.0, tilts[0], dihedral_rad[0]), ('right', -1.0, tilts[1], dihedral_rad[1])):
         lift, drag = aero.wing_lift_drag(beta, airspeed_mps)
-        r = np.array([aero.aero_centre_x_m,
-                      s * (geometry.d_y_m + aero.aero_centre_span_m * math.cos(gam)),
-                      geometry.d_z_m + aero.aero_centre_span_m * math.sin(gam)])
-        f = lift * np.array([0.0, -s * math.sin(gam), math.cos(gam)]) + np.array([-drag, 0.0, 0.0])
-        total[:3] += f
-        total[3:] += np.cross(r, f)
+        r = (aero.aero_centre_x_m,
+             s * (geometry.d_y_m + aero.aero_centre_span_m * math.cos(gam)),
+             geometry.d_z_m + aero.aero_centre_span_m * math.sin(gam))
+        f = (-drag, -s * lift * math.sin(gam), lift * math.cos(gam))
+        total[0] += f[0]
+        total[1] += f[1]
+        total[2] += f[2]
+        total[3] += r[1] * f[2] - r[2] * f[1]
+        total[4] += r[2] * f[0] - r[0] * f[2]
+        total[5] += r[0] * f[1] - r[1] * f[0]
     return total
 
 
@@ -395,6 +402,7 @@ class ModeModel:
     upper: np.ndarray
     weights: np.ndarray           # per axis
     reference_moment: np.ndarray  # moment taken as trimmed out (demands are about it)
+    thrust_target_scale: float = 1.0   # 0: the mode ignores the thrust demand (glide, idle)
     airspeed_mps: float = 0.0
     dihedral_rad: Tuple[float, float] = (0.0, 0.0)
 
@@ -438,7 +446,7 @@ class Mixer:
         if mode == IDLE:
             z = np.zeros(4)
             return ModeModel('idle', 'idle', 0.0, z.copy(), z.copy(), z.copy(),
-                             HOVER_PRIORITIES.as_array(), np.zeros(3))
+                             HOVER_PRIORITIES.as_array(), np.zeros(3), thrust_target_scale=0.0)
         if mode == HOVER or (mode == DIRECTIONAL and approach == 'A'):
             u = c.unit.throttle_for_thrust(max(thrust_demand_n, 0.0) / 2.0)
             trim = np.clip(np.array([u, u, 0.0, 0.0]), flap_lo, flap_hi)
@@ -465,7 +473,7 @@ class Mixer:
                 ref = glide_body_wrench(c.geometry, g, trim[2:], v, dih)[3:]
             return ModeModel('glide', 'glide', 0.0, trim, np.array([0.0, 0.0, lo_t, lo_t]),
                              np.array([0.0, 0.0, hi_t, hi_t]), c.glide_priorities.as_array(), ref,
-                             airspeed_mps=v, dihedral_rad=dih)
+                             thrust_target_scale=0.0, airspeed_mps=v, dihedral_rad=dih)
         raise ValueError(f'mode = {mode!r} is not a known flight mode (allowed: 0=IDLE, 1=HOVER, 2=DIRECTIONAL, 3=GLIDE)')
 
     def outputs(self, model: ModeModel, x: np.ndarray) -> np.ndarray:
@@ -479,9 +487,14 @@ class Mixer:
         return np.array([w[0] * math.sin(b) + w[2] * math.cos(b), w[3], w[4], w[5]])
 
     def jacobian(self, model: ModeModel, x: np.ndarray, step: float = 1e-6) -> np.ndarray:
-        """Effectiveness matrix dy/dx (4x4) of ``model`` at ``x`` (central differences)."""
+        """Effectiveness matrix dy/dx (4x4) of ``model`` at ``x`` (central differences).
+
+        Glide has no motor columns (the motors are not its actuators)."""
         jac = np.zeros((4, 4))
-        for j in range(4):
+        cols = (2, 3) if model.kind in ('glide', 'idle') else range(4)
+        if model.kind == 'idle':
+            return jac
+        for j in cols:
             dx = np.zeros(4)
             dx[j] = step
             jac[:, j] = (self.outputs(model, x + dx) - self.outputs(model, x - dx)) / (2 * step)
@@ -519,6 +532,7 @@ class Mixer:
 
         trim, lower, upper = blend('trim'), blend('lower'), blend('upper')
         weights, ref = blend('weights'), blend('reference_moment')
+        thrust_scale = float(blend('thrust_target_scale'))
 
         def h(x):
             return sum(w * self.outputs(m, x) for w, m in zip(wts, models) if w > 0.0)
@@ -536,7 +550,7 @@ class Mixer:
             rate_limited = (rlo > lo) | (rhi < hi)
             lo = np.minimum(np.maximum(lo, rlo), upper)
             hi = np.maximum(np.minimum(hi, rhi), lo)
-        target = np.concatenate([[d[0]], ref + d[1:]])
+        target = np.concatenate([[thrust_scale * d[0]], ref + d[1:]])
 
         # Normalisation: actuator ranges, and the axes by their authority at the trim.
         act_range = np.array([1.0, 1.0, TILT_LIMIT_RAD, TILT_LIMIT_RAD])
@@ -547,31 +561,29 @@ class Mixer:
         axis_w = np.where(authority > 1e-12, weights / np.maximum(authority, 1e-12), 0.0)
         reg = c.regularisation / act_range
         free = (hi - lo) > 1e-12
+        levels = _priority_levels(weights)
         for _ in range(int(c.newton_iterations)):
             if not np.any(free):
                 break
             r = target - h(x)
             jm = jac(x)
-            a = np.vstack([axis_w[:, None] * jm, np.diag(reg)])
-            b = np.concatenate([axis_w * r, reg * (trim - x)])
-            af = a[:, free]
-            dx = np.zeros(4)
-            res = lsq_linear(af, b, bounds=(lo[free] - x[free], hi[free] - x[free]), method='bvls')
-            dx[free] = res.x
+            dx = _lexicographic_step(jm, r, axis_w, levels, reg, trim - x, lo - x, hi - x, free)
             x = np.clip(x + dx, lo, hi)
             if np.max(np.abs(dx) / act_range) < 1e-9:
                 break
 
         achieved_abs = h(x)
         achieved = np.concatenate([[achieved_abs[0]], achieved_abs[1:] - ref])
+        if thrust_scale == 0.0:
+            achieved[THRUST] = 0.0
         unallocated = d - achieved
-        if weights[THRUST] == 0.0:
+        if weights[THRUST] == 0.0 or thrust_scale == 0.0:
             unallocated[THRUST] = 0.0   # thrust is not an axis of this mode
-        tol = 1e-9
+        tol = 1e-6 * act_range
         saturated = tuple(ACTUATORS[i] for i in range(4)
-                          if (x[i] <= lower[i] + tol or x[i] >= upper[i] - tol) and upper[i] - lower[i] > tol)
+                          if (x[i] <= lower[i] + tol[i] or x[i] >= upper[i] - tol[i]) and upper[i] - lower[i] > tol[i])
         limited = tuple(ACTUATORS[i] for i in range(4)
-                        if rate_limited[i] and (x[i] <= lo[i] + tol or x[i] >= hi[i] - tol))
+                        if rate_limited[i] and (x[i] <= lo[i] + tol[i] or x[i] >= hi[i] - tol[i]))
         self._prev = x.copy()
         if t is not None:
             self._prev_t = t
@@ -603,6 +615,47 @@ class Allocation:
     @property
     def unallocated_moment_nm(self) -> Tuple[float, float, float]:
         return self.unallocated[1:]
+
+
+_PIN_WEIGHT = 1e4
+
+
+def _priority_levels(weights: np.ndarray):
+    """Axes grouped by equal weight, highest first (weight 0: not an axis)."""
+    levels = []
+    for w in sorted({float(v) for v in weights if v > 0.0}, reverse=True):
+        levels.append(np.array([i for i in range(len(weights)) if weights[i] == w]))
+    return levels
+
+
+def _lexicographic_step(jm, r, axis_w, levels, reg, to_trim, dlo, dhi, free):
+    """One linearised, bounded, prioritised allocation step.
+
+    Level by level: minimise the (normalised) error of this level's axes, with every
+    higher level pinned (heavily weighted) to what it achieved in its own stage, so a
+    lower level can never take authority from a higher one; lower levels are ignored
+    until their stage. A small regulariser toward the trim resolves redundancy.
+    """
+    n = jm.shape[1]
+    dx = np.zeros(n)
+    pinned = []                      # (axis indices, achieved linearised change)
+    fidx = np.flatnonzero(free)
+    for lev in levels:
+        rows, rhs = [], []
+        for ax, val in pinned:
+            rows.append(_PIN_WEIGHT * axis_w[ax, None] * jm[ax])
+            rhs.append(_PIN_WEIGHT * axis_w[ax] * val)
+        rows.append(axis_w[lev, None] * jm[lev])
+        rhs.append(axis_w[lev] * r[lev])
+        rows.append(np.diag(reg))
+        rhs.append(reg * to_trim)
+        a = np.vstack(rows)[:, fidx]
+        b = np.concatenate(rhs)
+        res = lsq_linear(a, b, bounds=(dlo[fidx], dhi[fidx]), method='bvls')
+        dx = np.zeros(n)
+        dx[fidx] = res.x
+        pinned.append((lev, jm[lev] @ dx))
+    return dx
 
 
 def _check_actuators(name: str, x) -> np.ndarray:

@@ -1,2 +1,231 @@
-def main():
-    raise SystemExit("not implemented yet")
+"""mode_manager: flight modes and the per-mode mixers (ROS plumbing only: `modes`, `mixers`).
+
+* service ``mode_manager/set_mode`` (tiltwing_msgs/SetMode): accepted or refused with the
+  reason (unknown mode, not allowed from here, guard not met);
+* ``flight_mode`` (tiltwing_msgs/FlightMode, transient-local): mode and target mode;
+* ``control/wrench_command`` (WrenchStamped: force.z N, torque N m, REP-103) -> the active
+  (blended) mixer -> ``actuators/tilt_command`` [left, right] rad and the motor demand
+  ``control/motor_demand`` [left, right] that ``wing_sync`` trims into
+  ``actuators/motor_command``; ``control/sync_enable`` tells it whether to trim;
+* ``control/unallocated_wrench`` (WrenchStamped): the part of the demand the actuators could
+  not produce (saturation, rate limits, priorities);
+* in GLIDE the motors belong to the dihedral servo: ``glide/servo_enable`` (Bool) hands them
+  over and its ``glide/servo_motor_command`` is forwarded as the motor demand.
+
+Guards read ``wings/joint_states`` (fresh feedback of both wings, wings stopped) and
+``wing_sync/status`` (PLL lock).
+"""
+
+from __future__ import annotations
+
+import math
+
+from geometry_msgs.msg import WrenchStamped
+from rclpy.node import Node
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Bool, Float64MultiArray
+from tiltwing_msgs.msg import FlightMode, WingSync
+from tiltwing_msgs.srv import SetMode
+
+from tiltwing_common import qos
+from tiltwing_common.checks import InputError, check_scalar, check_vector
+from tiltwing_common.params import ParameterError, ParamSpec, declare
+from tiltwing_common.runtime import run_node
+
+from .config import MODE_MANAGER, mode_manager_configs
+from .mixers import Mixer
+from .modes import DIRECTIONAL, MODE_NAMES, ModeInputs, ModeMachine, mode_name
+from .ros_util import Rejections, joint_samples, now_s, param_specs, stamp_s
+
+NODE_PARAMS = [
+    ParamSpec('control_rate_hz', 100.0, 'mixer / command rate, Hz', 1.0, 2000.0, dynamic=False),
+    ParamSpec('wrench_timeout_s', 0.3, 'a wrench demand older than this is replaced by the default demand, s',
+              0.001, 60.0),
+    ParamSpec('default_thrust_n', 0.0, 'thrust demand (N) without a fresh wrench command (moments 0)', 0.0, 5.0),
+    ParamSpec('feedback_timeout_s', 0.1, 'wing angles older than this: no feedback (guards), s', 0.001, 10.0),
+    ParamSpec('wing_stopped_rate_rad_s', 0.5, 'a wing slower than this counts as stopped, rad/s', 0.0, 100.0),
+    ParamSpec('sync_status_timeout_s', 0.5, 'a wing_sync status older than this counts as not locked, s',
+              0.001, 60.0),
+    ParamSpec('servo_command_timeout_s', 0.2, 'servo motor commands older than this are replaced by zero, s',
+              0.001, 60.0),
+    ParamSpec('frame_id', 'base_link', 'frame of the wrench topics', dynamic=False),
+]
+JOINTS = ('left_flap', 'right_flap')
+WRENCH_FIELDS = ('force.z', 'torque.x', 'torque.y', 'torque.z')
+
+
+
+def all_params():
+    """Every parameter this node declares (docs/interfaces.md is generated from this)."""
+    return NODE_PARAMS + param_specs(MODE_MANAGER)
+
+class ModeManagerNode(Node):
+    def __init__(self):
+        super().__init__('mode_manager')
+        self.p = declare(self, all_params(), on_change=self._on_change)
+        try:
+            mixer_cfg, mode_cfg = mode_manager_configs(self.p)
+        except ValueError as exc:
+            raise ParameterError(f'{self.get_name()}: {exc}') from None
+        self.mixer = Mixer(mixer_cfg)
+        t0 = now_s(self)
+        self.machine = ModeMachine(mode_cfg, t_s=max(t0, 0.0))
+        self.mixer.reset([0.0, 0.0, 0.0, 0.0], max(t0, 0.0))
+        self.reject = Rejections(self)
+        self.wrench = None
+        self.wrench_t = None
+        self.feedback_t = [None, None]
+        self.phi = [None, None]          # (t, phi) of the last sample per wing
+        self.speed = [math.inf, math.inf]
+        self.sync_locked = False
+        self.sync_t = None
+        self.servo_cmd = [0.0, 0.0]
+        self.servo_t = None
+        self.published_mode = None
+
+        self.create_subscription(WrenchStamped, 'control/wrench_command', self._on_wrench, qos.COMMAND)
+        self.create_subscription(JointState, 'wings/joint_states', self._on_joints, qos.SENSOR)
+        self.create_subscription(WingSync, 'wing_sync/status', self._on_sync, qos.STATUS)
+        self.create_subscription(Float64MultiArray, 'glide/servo_motor_command', self._on_servo, qos.COMMAND)
+        self.pub_mode = self.create_publisher(FlightMode, 'flight_mode', qos.STATUS)
+        self.pub_tilt = self.create_publisher(Float64MultiArray, 'actuators/tilt_command', qos.COMMAND)
+        self.pub_demand = self.create_publisher(Float64MultiArray, 'control/motor_demand', qos.COMMAND)
+        self.pub_sync = self.create_publisher(Bool, 'control/sync_enable', qos.COMMAND)
+        self.pub_servo = self.create_publisher(Bool, 'glide/servo_enable', qos.COMMAND)
+        self.pub_unalloc = self.create_publisher(WrenchStamped, 'control/unallocated_wrench', qos.COMMAND)
+        self.create_service(SetMode, 'mode_manager/set_mode', self._on_set_mode)
+        self.create_timer(1.0 / self.p['control_rate_hz'], self._control)
+        self._publish_mode(self.machine.update(max(t0, 0.0), self._inputs(t0)), force=True)
+
+    def _on_change(self, changed):
+        try:
+            mixer_cfg, mode_cfg = mode_manager_configs({**self.p, **changed})
+        except ValueError as exc:
+            return str(exc)
+        if 'mixer.directional_approach' in changed and DIRECTIONAL in (self.machine.mode, self.machine.target_mode):
+            return 'mixer.directional_approach can only change outside DIRECTIONAL flight'
+        self.mixer.config = mixer_cfg
+        self.machine.config = mode_cfg
+        return None
+
+    # ------------------------------------------------------------------ inputs
+    def _on_wrench(self, msg: WrenchStamped):
+        c = self.mixer.config
+        try:
+            check_scalar(msg.wrench.force.z, 'wrench.force.z', -c.max_force_demand_n, c.max_force_demand_n)
+            check_vector([msg.wrench.torque.x, msg.wrench.torque.y, msg.wrench.torque.z], 'wrench.torque', 3,
+                         -c.max_moment_demand_nm, c.max_moment_demand_nm, names=('x', 'y', 'z'))
+        except InputError as exc:
+            return self.reject('control/wrench_command', exc)
+        self.wrench = [msg.wrench.force.z, msg.wrench.torque.x, msg.wrench.torque.y, msg.wrench.torque.z]
+        self.wrench_t = now_s(self)
+
+    def _on_joints(self, msg: JointState):
+        try:
+            samples = joint_samples(msg, JOINTS)
+        except InputError as exc:
+            return self.reject('wings/joint_states', exc)
+        t = stamp_s(msg.header, self)
+        for k, name in enumerate(JOINTS):
+            if name not in samples:
+                continue
+            pos, vel = samples[name]
+            prev = self.phi[k]
+            if vel is None and prev is not None and t > prev[0]:
+                vel = (pos - prev[1]) / (t - prev[0])
+            if vel is not None:
+                self.speed[k] = abs(vel)
+            self.phi[k] = (t, pos)
+            self.feedback_t[k] = now_s(self)
+
+    def _on_sync(self, msg: WingSync):
+        self.sync_locked = bool(msg.locked)
+        self.sync_t = now_s(self)
+
+    def _on_servo(self, msg: Float64MultiArray):
+        try:
+            d = check_vector(msg.data, 'data', 2, -1.0, 1.0, names=('left', 'right'))
+        except InputError as exc:
+            return self.reject('glide/servo_motor_command', exc)
+        self.servo_cmd = [float(d[0]), float(d[1])]
+        self.servo_t = now_s(self)
+
+    def _inputs(self, t) -> ModeInputs:
+        fb = all(ft is not None and t - ft <= self.p['feedback_timeout_s'] for ft in self.feedback_t)
+        locked = self.sync_locked and self.sync_t is not None and t - self.sync_t <= self.p['sync_status_timeout_s']
+        stopped = fb and all(s <= self.p['wing_stopped_rate_rad_s'] for s in self.speed)
+        return ModeInputs(feedback_ok=fb, pll_locked=locked, wings_stopped=stopped)
+
+    # ------------------------------------------------------------------ service
+    def _on_set_mode(self, request, response):
+        t = now_s(self)
+        try:
+            ok, reason = self.machine.request(int(request.mode), t, self._inputs(t))
+        except ValueError as exc:          # time went backwards: restart the machine's clock
+            ok, reason = False, f'refused: {exc}'
+        response.accepted = bool(ok)
+        response.reason = reason
+        if ok:
+            self.get_logger().info(f'set_mode {mode_name(int(request.mode))}: accepted: {reason}')
+        else:
+            self.get_logger().warning(f'set_mode {mode_name(int(request.mode))}: refused: {reason}')
+        return response
+
+    # ------------------------------------------------------------------ loop
+    def _publish_mode(self, st, force=False):
+        key = (st.mode, st.target_mode)
+        if force or key != self.published_mode:
+            msg = FlightMode()
+            msg.header.stamp = self.get_clock().now().to_msg()
+            msg.mode, msg.target_mode = st.mode, st.target_mode
+            self.pub_mode.publish(msg)
+            self.published_mode = key
+            self.get_logger().info(f'flight mode {MODE_NAMES[st.mode]}'
+                                   + (f' -> {MODE_NAMES[st.target_mode]}' if st.mode != st.target_mode else ''))
+
+    def _control(self):
+        t = now_s(self)
+        try:
+            st = self.machine.update(t, self._inputs(t))
+        except ValueError as exc:
+            # The clock went backwards (a simulation restart): start over from IDLE.
+            self.get_logger().warning(f'clock went backwards ({exc}); mode manager restarts in IDLE')
+            self.machine = ModeMachine(self.machine.config, t_s=max(t, 0.0))
+            self.mixer.reset([0.0, 0.0, 0.0, 0.0], max(t, 0.0))
+            return
+        for e in st.events:
+            self.get_logger().info(e)
+        self._publish_mode(st)
+        fresh = self.wrench_t is not None and t - self.wrench_t <= self.p['wrench_timeout_s']
+        demand = self.wrench if fresh else [self.p['default_thrust_n'], 0.0, 0.0, 0.0]
+        try:
+            alloc = self.mixer.allocate(demand, t, st.mix_from, st.mix_to, st.sigma)
+        except ValueError as exc:
+            self.reject('mixer', exc, 'allocation refused; mixer reset')
+            self.mixer.reset()
+            return
+        if st.motor_owner == 'mixer':
+            motor = list(alloc.motor)
+        elif st.motor_owner == 'servo':
+            servo_fresh = self.servo_t is not None and t - self.servo_t <= self.p['servo_command_timeout_s']
+            motor = list(self.servo_cmd) if servo_fresh else [0.0, 0.0]
+        else:
+            motor = [0.0, 0.0]
+        self.pub_tilt.publish(Float64MultiArray(data=list(alloc.tilt_rad)))
+        self.pub_demand.publish(Float64MultiArray(data=motor))
+        self.pub_sync.publish(Bool(data=bool(st.sync_enabled)))
+        self.pub_servo.publish(Bool(data=bool(st.servo_enabled)))
+        un = WrenchStamped()
+        un.header.stamp = self.get_clock().now().to_msg()
+        un.header.frame_id = self.p['frame_id']
+        un.wrench.force.z = alloc.unallocated[0]
+        un.wrench.torque.x, un.wrench.torque.y, un.wrench.torque.z = alloc.unallocated[1:]
+        self.pub_unalloc.publish(un)
+
+
+def main(args=None):
+    return run_node(ModeManagerNode, args)
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())

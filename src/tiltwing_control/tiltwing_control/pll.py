@@ -48,28 +48,37 @@ class EstimatorConfig:
     max_frequency_hz: float = 30.0
     measurement_noise_rad: float = math.radians(1.0)
     # Process noise spectral densities.
-    phase_noise_rad2_per_s: float = 0.05          # waveform distortion / intra-cycle speed ripple
-    frequency_noise_rad2_per_s3: float = 2.0e4    # frequency random walk (spin-up, throttle steps)
+    phase_noise_rad2_per_s: float = 0.05          # waveform distortion
+    # Frequency random walk, relative: q_omega = frequency_noise_rel * omega^3 (rad^2/s^3). The
+    # intra-cycle speed ripple of the mechanism (+-30 % at twice the flapping frequency on the
+    # sim rig) scales with omega, so a fixed density is either too stiff fast or too loose slow.
+    frequency_noise_rel: float = 0.08
+    max_frequency_disagreement: float = 0.3       # EKF vs half-period detector (harmonic lock guard)
+    max_reject_fraction: float = 0.2              # over the last ~cycle of samples
     offset_noise_rad2_per_s: float = 1.0e-4
     amplitude_noise_rad2_per_s: float = 1.0e-3
     min_amplitude_rad: float = math.radians(20.0)  # smaller swings: not flapping
     extremum_hysteresis_rad: float = math.radians(15.0)
-    innovation_gate_sigma: float = 5.0
+    innovation_gate_sigma: float = 4.0
+    outlier_skip_samples: int = 2                  # consecutive far-off samples skipped as outliers
     max_consecutive_rejects: int = 15
     max_gap_s: float = 0.1                         # a longer gap re-initialises
     stale_timeout_s: float = 0.1                   # no sample for longer: estimate invalid
-    converged_phase_sigma_rad: float = math.radians(5.0)
+    converged_phase_sigma_rad: float = math.radians(25.0)
 
     def __post_init__(self):
         check_positive('min_frequency_hz', self.min_frequency_hz, 100.0)
         check_range('max_frequency_hz', self.max_frequency_hz, self.min_frequency_hz, 200.0)
         check_positive('measurement_noise_rad', self.measurement_noise_rad, 1.0)
-        for name in ('phase_noise_rad2_per_s', 'frequency_noise_rad2_per_s3', 'offset_noise_rad2_per_s',
+        for name in ('phase_noise_rad2_per_s', 'frequency_noise_rel', 'offset_noise_rad2_per_s',
                      'amplitude_noise_rad2_per_s'):
             check_range(name, getattr(self, name), 0.0, 1e9)
+        check_range('max_frequency_disagreement', self.max_frequency_disagreement, 0.01, 10.0)
+        check_range('max_reject_fraction', self.max_reject_fraction, 0.0, 1.0)
         check_range('min_amplitude_rad', self.min_amplitude_rad, 0.0, math.pi)
         check_range('extremum_hysteresis_rad', self.extremum_hysteresis_rad, 0.0, math.pi)
         check_range('innovation_gate_sigma', self.innovation_gate_sigma, 1.0, 100.0)
+        check_range('outlier_skip_samples', self.outlier_skip_samples, 0, 100)
         check_range('max_consecutive_rejects', self.max_consecutive_rejects, 1, 10000)
         check_positive('max_gap_s', self.max_gap_s, 10.0)
         check_positive('stale_timeout_s', self.stale_timeout_s, 10.0)
@@ -80,7 +89,7 @@ class EstimatorConfig:
 class PhaseEstimate:
     valid: bool
     phase_rad: float          # psi at ``t_s`` (extrapolated), [-pi, pi)
-    frequency_hz: float
+    frequency_hz: float       # cycle-averaged
     offset_rad: float
     amplitude_rad: float
     phase_sigma_rad: float
@@ -149,6 +158,9 @@ class PhaseEstimator:
         self._t: Optional[float] = None
         self._initialised = False
         self._rejects = 0
+        self._recent: Deque[bool] = deque(maxlen=64)
+        self._disagree_since: Optional[float] = None
+        self._omega_avg = 0.0
         self.rejected_samples = 0
         self.reinitialisations = 0
         self._det.reset()
@@ -173,15 +185,46 @@ class PhaseEstimator:
             return
         dt = t - prev_t if prev_t is not None else 0.0
         self._predict(dt)
-        self._correct(phi)
+        self._recent.append(self._correct(phi))
+        # Cycle-averaged frequency (the EKF's omega follows the intra-cycle speed ripple):
+        # first-order filter with a time constant of one period.
+        if dt > 0.0:
+            a = min(1.0, dt * self._x[1] / TWO_PI)
+            self._omega_avg += a * (self._x[1] - self._omega_avg)
         if self._rejects > c.max_consecutive_rejects or self._x[3] < 0.5 * c.min_amplitude_rad:
             self._reinit()
+            return
+        # Harmonic / false-lock guards: too many rejected samples lately, or the EKF's frequency
+        # disagreeing with the half-period detector (which keeps running) for over a cycle.
+        if len(self._recent) == self._recent.maxlen and \
+                self._recent.count(False) > c.max_reject_fraction * len(self._recent):
+            self._reinit()
+            return
+        f_det = self._detector_frequency()
+        if f_det is not None and abs(self._omega_avg / TWO_PI - f_det) > c.max_frequency_disagreement * f_det:
+            if self._disagree_since is None:
+                self._disagree_since = t
+            elif t - self._disagree_since > 1.0 / f_det:
+                self._reinit()
+        else:
+            self._disagree_since = None
 
     def _reinit(self):
         self._initialised = False
         self.reinitialisations += 1
         self._det.reset()
         self._rejects = 0
+        self._recent.clear()
+        self._disagree_since = None
+
+    def _detector_frequency(self) -> Optional[float]:
+        ev = list(self._det.events)
+        if len(ev) < 3:
+            return None
+        halves = [b[1] - a[1] for a, b in zip(ev[-3:-1], ev[-2:]) if a[0] != b[0] and b[1] > a[1]]
+        if len(halves) < 2:
+            return None
+        return 1.0 / (halves[0] + halves[1])
 
     def _try_initialise(self, t: float, phi: float):
         c = self.config
@@ -206,6 +249,7 @@ class PhaseEstimator:
         xnorm = max(-1.0, min(1.0, (phi - off) / amp))
         psi = -math.acos(xnorm) if rising else math.acos(xnorm)
         self._x = np.array([wrap_pi(psi), TWO_PI * f, off, amp])
+        self._omega_avg = TWO_PI * f
         self._p = np.diag([math.radians(30.0) ** 2, (0.25 * TWO_PI * f) ** 2,
                            math.radians(5.0) ** 2, math.radians(8.0) ** 2])
         self._initialised = True
@@ -219,7 +263,7 @@ class PhaseEstimator:
         x[0] = wrap_pi(x[0] + x[1] * dt)
         f = np.eye(4)
         f[0, 1] = dt
-        qw = c.frequency_noise_rad2_per_s3
+        qw = c.frequency_noise_rel * max(x[1], TWO_PI * c.min_frequency_hz) ** 3
         q = np.zeros((4, 4))
         q[0, 0] = qw * dt ** 3 / 3.0 + c.phase_noise_rad2_per_s * dt
         q[0, 1] = q[1, 0] = qw * dt ** 2 / 2.0
@@ -235,18 +279,30 @@ class PhaseEstimator:
         h = np.array([-x[3] * s_psi, 0.0, 1.0, c_psi])
         innov = phi - (x[2] + x[3] * c_psi)
         s = float(h @ p @ h) + c.measurement_noise_rad ** 2
-        if innov * innov > (c.innovation_gate_sigma ** 2) * s:
+        # Robust update. An isolated sample far outside the prediction is skipped (an outlier);
+        # if it persists for a few samples it is real (e.g. after a reversal, where phi says
+        # little about the phase) and is worked off with the innovation clipped to the gate
+        # (Huber), so no single sample can throw the state far.
+        gate = c.innovation_gate_sigma * math.sqrt(s)
+        accepted = abs(innov) <= gate
+        if not accepted:
             self._rejects += 1
             self.rejected_samples += 1
-            return
-        self._rejects = 0
+            if self._rejects <= c.outlier_skip_samples:
+                return False
+            innov = math.copysign(gate, innov)
+        else:
+            self._rejects = 0
         k = (p @ h) / s
         x += k * innov
         x[0] = wrap_pi(x[0])
         wmin, wmax = TWO_PI * c.min_frequency_hz, TWO_PI * c.max_frequency_hz
-        x[1] = min(max(x[1], 0.5 * wmin), 1.5 * wmax)
+        # The instantaneous rate follows the intra-cycle ripple but stays near the cycle mean.
+        lo, hi = 0.5 * self._omega_avg, 1.6 * self._omega_avg
+        x[1] = min(max(x[1], lo, 0.5 * wmin), hi, 1.5 * wmax)
         ikh = np.eye(4) - np.outer(k, h)
         self._p = ikh @ p @ ikh.T + np.outer(k, k) * c.measurement_noise_rad ** 2
+        return accepted
 
     # ------------------------------------------------------------------ output
     def estimate(self, t_s: Optional[float] = None) -> PhaseEstimate:
@@ -259,7 +315,7 @@ class PhaseEstimator:
         x = self._x
         psi = wrap_pi(x[0] + x[1] * max(age, 0.0)) if self._initialised else 0.0
         sigma = math.sqrt(max(self._p[0, 0], 0.0)) if self._initialised else math.pi
-        f = x[1] / TWO_PI if self._initialised else 0.0
+        f = self._omega_avg / TWO_PI if self._initialised else 0.0
         valid = (self._initialised and age <= c.stale_timeout_s and sigma <= c.converged_phase_sigma_rad
                  and c.min_frequency_hz <= f <= c.max_frequency_hz and x[3] >= c.min_amplitude_rad)
         return PhaseEstimate(bool(valid), float(psi), float(f), float(x[2]), float(x[3]), float(sigma), float(t))
@@ -268,13 +324,16 @@ class PhaseEstimator:
 # ============================================================================ synchroniser
 @dataclass(frozen=True)
 class SyncConfig:
-    # Gain design from a first-order model of the wing speed loop, per wing:
-    #   omega' = (plant_gain * u - omega) / plant_time_constant   (locally, rad/s per unit throttle)
-    # The phase error loop (differential trim delta: left - delta, right + delta) is
-    #   e'' tau + e' = -2 K delta,  and delta = Kp e + Kd e' + Ki int(e)  is placed at (s + w_n)^3.
-    plant_gain_rad_per_s: float = 45.0
-    plant_time_constant_s: float = 0.08
-    loop_bandwidth_hz: float = 1.2
+    # Gain design from a first-order model of each wing's speed loop (identified on the sim rig:
+    # d(omega)/d(u) ~ 57-74 rad/s per unit throttle, tau ~ 7-14 ms):
+    #   omega' = (plant_gain * u - omega) / plant_time_constant.
+    # The differential trim delta (left - delta, right + delta) drives the phase error e as
+    #   e' = -2 K delta (tau neglected: the loop is kept well below 1/tau), so a PI trim
+    #   delta = Kp e + Ki int(e) gives s^2 + 2 K Kp s + 2 K Ki = s^2 + 2 zeta w_n s + w_n^2.
+    plant_gain_rad_per_s: float = 60.0
+    plant_time_constant_s: float = 0.012
+    loop_bandwidth_hz: float = 2.0
+    loop_damping: float = 1.0
     # Optional explicit gains (None: designed from the three parameters above).
     kp_per_rad: Optional[float] = None
     ki_per_rad_s: Optional[float] = None
@@ -283,14 +342,16 @@ class SyncConfig:
     trim_max_acquire: float = 0.25
     trim_max_locked: float = 0.08
     integral_mode: str = 'relative'      # 'relative': integral trim scales with the mean throttle
+    integral_zone_rad: float = math.radians(20.0)   # integrate only this close to lock (no windup while slewing)
     # Lock detection (hysteresis): locked after |e| < lock for lock_dwell_cycles, unlocked at |e| > unlock.
     lock_threshold_rad: float = math.radians(6.0)
     unlock_threshold_rad: float = math.radians(20.0)
     lock_dwell_cycles: float = 1.0
     min_lock_frequency_hz: float = 2.0
-    # Roll priority: a mixer differential (u_l - u_r)/2 beyond this suspends the phase loop.
-    roll_release_threshold: float = 0.05
-    roll_resume_threshold: float = 0.03
+    # Roll priority: the mixer's cycle-averaged differential (u_l - u_r)/2 beyond this suspends
+    # the phase loop (roll wins); it resumes once the average is back below the resume level.
+    roll_release_threshold: float = 0.02
+    roll_resume_threshold: float = 0.01
     # Motor command range used for saturation (the contract's is [-1, 1]; flapping never reverses).
     motor_min: float = 0.0
     motor_max: float = 1.0
@@ -299,6 +360,11 @@ class SyncConfig:
         check_positive('plant_gain_rad_per_s', self.plant_gain_rad_per_s, 1e4)
         check_positive('plant_time_constant_s', self.plant_time_constant_s, 10.0)
         check_positive('loop_bandwidth_hz', self.loop_bandwidth_hz, 50.0)
+        check_range('loop_damping', self.loop_damping, 0.2, 5.0)
+        wn_max = 0.5 / self.plant_time_constant_s
+        if TWO_PI * self.loop_bandwidth_hz > wn_max:
+            raise ValueError(f'loop_bandwidth_hz = {self.loop_bandwidth_hz:.6g} outside the allowed range '
+                             f'(0, {wn_max / TWO_PI:.6g}] (at most 0.5/plant_time_constant_s)')
         for name in ('kp_per_rad', 'ki_per_rad_s', 'kd_per_rad_per_s'):
             v = getattr(self, name)
             if v is not None:
@@ -306,6 +372,7 @@ class SyncConfig:
         check_range('trim_max_acquire', self.trim_max_acquire, 0.0, 1.0)
         check_range('trim_max_locked', self.trim_max_locked, 0.0, self.trim_max_acquire)
         check_choice('integral_mode', self.integral_mode, ('relative', 'absolute'))
+        check_range('integral_zone_rad', self.integral_zone_rad, 0.0, math.pi)
         check_range('lock_threshold_rad', self.lock_threshold_rad, 0.0, math.pi)
         check_range('unlock_threshold_rad', self.unlock_threshold_rad, self.lock_threshold_rad, math.pi)
         check_range('lock_dwell_cycles', self.lock_dwell_cycles, 0.0, 100.0)
@@ -316,15 +383,14 @@ class SyncConfig:
         check_range('motor_max', self.motor_max, self.motor_min, 1.0)
 
     def gains(self) -> Tuple[float, float, float]:
-        """(Kp, Ki, Kd) of the differential trim, designed by pole placement unless given."""
-        k, tau = self.plant_gain_rad_per_s, self.plant_time_constant_s
+        """(Kp, Ki, Kd) of the differential trim: designed from the plant model unless given."""
+        k = self.plant_gain_rad_per_s
         wn = TWO_PI * self.loop_bandwidth_hz
-        kp = 3.0 * wn * wn * tau / (2.0 * k)
-        ki = wn ** 3 * tau / (2.0 * k)
-        kd = max(0.0, (3.0 * wn * tau - 1.0) / (2.0 * k))
+        kp = self.loop_damping * wn / k
+        ki = wn * wn / (2.0 * k)
         return (self.kp_per_rad if self.kp_per_rad is not None else kp,
                 self.ki_per_rad_s if self.ki_per_rad_s is not None else ki,
-                self.kd_per_rad_per_s if self.kd_per_rad_per_s is not None else kd)
+                self.kd_per_rad_per_s if self.kd_per_rad_per_s is not None else 0.0)
 
 
 @dataclass(frozen=True)
@@ -355,6 +421,9 @@ class WingSynchroniser:
         self._below_since: Optional[float] = None
         self._roll_priority = False
         self._delta = 0.0
+        self._err_f: Optional[float] = None   # phase error low-passed over ~1/4 cycle (lock decisions)
+        self._diff_avg = 0.0                  # mixer differential, averaged over ~1 cycle
+        self._quiet_since: Optional[float] = None
 
     @property
     def locked(self) -> bool:
@@ -380,11 +449,24 @@ class WingSynchroniser:
         err = wrap_pi(left.phase_rad - right.phase_rad)
         diff_demand = 0.5 * (dem[0] - dem[1])
         mean_u = 0.5 * (dem[0] + dem[1])
-        # Roll priority with hysteresis.
-        if abs(diff_demand) > c.roll_release_threshold:
+        # Roll priority with hysteresis, on the cycle-averaged differential (zero-mean attitude
+        # corrections within a cycle do not release the lock; a sustained roll demand does). A
+        # step beyond twice the release level releases at once.
+        f_mean = max(0.5 * (left.frequency_hz + right.frequency_hz), c.min_lock_frequency_hz, 1.0)
+        self._diff_avg += min(1.0, dt * f_mean) * (diff_demand - self._diff_avg) if dt > 0 else 0.0
+        if abs(self._diff_avg) > c.roll_release_threshold or abs(diff_demand) > 2 * c.roll_release_threshold:
             self._roll_priority = True
-        elif abs(diff_demand) < c.roll_resume_threshold:
-            self._roll_priority = False
+            self._quiet_since = None
+        elif self._roll_priority:
+            # Resume once the demand has stayed below the resume level for half a cycle.
+            if abs(diff_demand) < c.roll_resume_threshold:
+                if self._quiet_since is None:
+                    self._quiet_since = t
+                if t - self._quiet_since >= 0.5 / f_mean:
+                    self._roll_priority = False
+                    self._diff_avg = diff_demand
+            else:
+                self._quiet_since = None
 
         active = enabled and left.valid and right.valid and min(fl, fr) >= c.min_lock_frequency_hz
         if not enabled:
@@ -408,7 +490,7 @@ class WingSynchroniser:
             achieved = 0.5 * ((dem[0] - cmd[0]) + (cmd[1] - dem[1]))
             # Conditional integration: do not integrate further into a saturated trim/actuator.
             winding = (abs(delta_unsat) > trim_max or abs(achieved - delta) > 1e-9) and err * delta_unsat > 0
-            if not winding and dt > 0.0:
+            if not winding and dt > 0.0 and abs(err) < c.integral_zone_rad:
                 gain = ki * dt
                 if c.integral_mode == 'relative':
                     gain /= max(mean_u, 0.05)
@@ -423,16 +505,23 @@ class WingSynchroniser:
             float(min(max(v, c.motor_min), c.motor_max)) if enabled else float(v) for v in dem)
         self._delta = delta
 
-        # Lock flag with hysteresis and dwell.
+        # Lock flag with hysteresis and dwell, on the phase error low-passed over a quarter
+        # cycle (the per-sample estimate carries the sensor noise and the intra-cycle ripple).
         if not active or self._roll_priority:
             self._locked = False
             self._below_since = None
+            self._err_f = None
         else:
             mean_f = max(0.5 * (fl + fr), 1e-3)
-            if abs(err) > c.unlock_threshold_rad:
+            if self._err_f is None or dt <= 0.0:
+                self._err_f = err
+            else:
+                self._err_f = wrap_pi(self._err_f + min(1.0, 4.0 * mean_f * dt) * wrap_pi(err - self._err_f))
+            err_l = self._err_f
+            if abs(err_l) > c.unlock_threshold_rad:
                 self._locked = False
                 self._below_since = None
-            elif abs(err) < c.lock_threshold_rad:
+            elif abs(err_l) < c.lock_threshold_rad:
                 if self._below_since is None:
                     self._below_since = t
                 if not self._locked and t - self._below_since >= c.lock_dwell_cycles / mean_f:

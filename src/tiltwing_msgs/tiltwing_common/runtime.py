@@ -34,6 +34,11 @@ def run_node(factory: Callable[[], Node], args: Optional[list] = None) -> int:
     except ParameterError as exc:
         print(f'error: {exc}', file=sys.stderr)
         code = 2
+    except Exception:
+        # A callback that was publishing when Ctrl-C shut the context down fails with
+        # RCLError: that is the shutdown, not a fault. Anything else is re-raised.
+        if node is None or executor.context.ok():
+            raise
     finally:
         # A second Ctrl-C while tearing down must not abort the shutdown half-way.
         signal.signal(signal.SIGINT, signal.SIG_IGN)

@@ -1,0 +1,160 @@
+"""Glide-mode dihedral servo: geometry, the two controllers, and closed loop on the sim's
+transmission (static + Coulomb friction, ESC deadband, Scotch-yoke dead points)."""
+import math
+
+import numpy as np
+import pytest
+
+from control.sim_harness import HAVE_PLANT, make_plant, run_servo
+from tiltwing_control.dihedral import (DihedralServo, DihedralServoConfig, branch_from_phase,
+                                       dihedral_for_flap_angle, flap_angle_for_dihedral)
+
+D = math.radians
+GLIDE_TILT = (D(40.0), D(40.0))
+
+
+# ----------------------------------------------------------------------------- geometry
+def test_dihedral_geometry_round_trip_and_signs():
+    beta = D(40)
+    for gam in np.radians([-35, -10, 0, 5, 20, 38]):
+        phi = flap_angle_for_dihedral(gam, beta)
+        assert dihedral_for_flap_angle(phi, beta) == pytest.approx(gam, abs=1e-12)
+    # Leading edge swept back (phi < 0) in a forward-tilted stroke plane lifts the tip.
+    assert dihedral_for_flap_angle(D(-30), beta) > 0
+    assert flap_angle_for_dihedral(D(10), beta) < 0
+    # No dihedral can be made with an untilted stroke plane; beyond sin(beta) is unreachable.
+    assert dihedral_for_flap_angle(D(60), 0.0) == 0.0
+    with pytest.raises(ValueError, match='dihedral_rad'):
+        flap_angle_for_dihedral(D(45), beta)
+
+
+def test_branch_from_phase():
+    # phi = o + A cos(psi): rising (d phi/d command > 0) for psi in (-pi, 0).
+    assert branch_from_phase(-math.pi / 2) == 1
+    assert branch_from_phase(math.pi / 2) == -1
+
+
+# ----------------------------------------------------------------------------- controller logic
+def test_paper_controller_is_p_with_a_deadzone():
+    s = DihedralServo(DihedralServoConfig(variant='paper', paper_kp_per_rad=1.5))
+    assert s.update(0.0, 0.0, D(9.0)).command == 0.0
+    out = s.update(0.01, 0.0, D(20.0))
+    assert out.command == pytest.approx(1.5 * D(20.0))
+    out = s.update(0.02, 0.0, D(-20.0))
+    assert out.command == pytest.approx(-1.5 * D(20.0))
+    # Mechanism sign: on the other crank half the command flips.
+    s.set_branch(-1)
+    assert s.update(0.03, 0.0, D(20.0)).command == pytest.approx(-1.5 * D(20.0))
+
+
+def test_improved_kicks_a_stuck_wing_and_holds_when_settled():
+    s = DihedralServo(DihedralServoConfig())
+    c = s.config
+    t = 0.0
+    cmds = []
+    for _ in range(30):                 # wing does not move: the kick grows
+        t += 0.002
+        cmds.append(s.update(t, 0.0, D(3.0)).command)
+    assert cmds[-1] > cmds[5] >= c.breakaway_command
+    assert max(cmds) <= c.kick_max + c.integral_max + 1e-12
+    s2 = DihedralServo(DihedralServoConfig())
+    for i in range(30):                 # at the setpoint and still: HOLD, motor off
+        out = s2.update(i * 0.002, D(0.2), D(0.0))
+    assert out.state == 'hold' and out.command == 0.0
+
+
+@pytest.mark.parametrize('kw,field', [({'variant': 'pid'}, 'variant'),
+                                      ({'settle_band_rad': 0.1}, 'settle_band_rad'),
+                                      ({'command_max': 2.0}, 'command_max')])
+def test_bad_config(kw, field):
+    with pytest.raises(ValueError, match=field):
+        DihedralServoConfig(**kw)
+
+
+def test_bad_inputs():
+    s = DihedralServo()
+    with pytest.raises(ValueError, match='setpoint_rad'):
+        s.update(0.0, 0.0, D(85.0))
+    with pytest.raises(ValueError, match='phi_rad'):
+        s.update(0.0, math.nan, 0.0)
+    with pytest.raises(ValueError, match='branch'):
+        s.set_branch(0)
+
+
+# ----------------------------------------------------------------------------- closed loop on the sim
+needs_plant = pytest.mark.skipif(not HAVE_PLANT, reason='tiltwing_sim not importable')
+
+# Steps in phi (deg) for the left wing; the right wing gets the mirrored sequence. Includes the
+# small steps the paper found hard (1-3 deg).
+STEPS = [0, 20, 22, -10, -11, 30, 29, -40, -37, 5, 6, 3]
+HOLD_S = 1.2
+
+
+def steps_fn(steps, hold_s):
+    def sp(t):
+        k = min(int(t / hold_s), len(steps) - 1)
+        return (D(steps[k]), D(-steps[k]))
+    return sp
+
+
+def settle_errors(log, steps, hold_s, tail_s=0.3):
+    """Final error and motion during the last ``tail_s`` of every hold (deg), per step and wing."""
+    a = log.arrays()
+    t, phi, sp = a['t'], np.degrees(a['phi']), np.degrees(a['setpoint'])
+    final, motion = [], []
+    for k in range(1, len(steps)):
+        end = (k + 1) * hold_s
+        win = (t > end - tail_s) & (t < end - 0.002)
+        final.append(sp[win][-1] - phi[win][-1])
+        motion.append(np.ptp(phi[win], axis=0))
+    return np.array(final), np.array(motion)
+
+
+@needs_plant
+def test_improved_servo_within_two_degrees_without_oscillation():
+    plant = make_plant({'joint_noise_rad': D(0.2)})
+    servos = [DihedralServo(DihedralServoConfig()) for _ in range(2)]
+    log = run_servo(plant, servos, steps_fn(STEPS, HOLD_S), HOLD_S * len(STEPS), GLIDE_TILT)
+    final, motion = settle_errors(log, STEPS, HOLD_S)
+    assert np.max(np.abs(final)) <= 2.0, final
+    # No sustained oscillation: the wing is still during the last 0.3 s of every hold.
+    assert np.max(motion) < 0.05, motion
+
+
+@needs_plant
+def test_improved_servo_holds_against_the_wind_load():
+    plant = make_plant({'joint_noise_rad': D(0.2)})
+    plant.wind_mps = (-6.0, 0.0, 0.0)          # the paper's 6 m/s fan, head-on
+    servos = [DihedralServo(DihedralServoConfig()) for _ in range(2)]
+    log = run_servo(plant, servos, steps_fn(STEPS, HOLD_S), HOLD_S * len(STEPS), GLIDE_TILT)
+    final, motion = settle_errors(log, STEPS, HOLD_S)
+    assert np.max(np.abs(final)) <= 2.0, final
+    assert np.max(motion) < 0.05, motion
+
+
+@needs_plant
+def test_paper_controller_reaches_the_commanded_angles_within_five_degrees():
+    """The paper's P + +-10 deg deadzone, on steps of 15 deg or more (smaller ones fall inside
+    its deadzone by design): its reported 'general accuracy of under 5 deg' as mean and median;
+    single steps can stop up to the deadzone edge (reported, not hidden)."""
+    steps = [0, 25, -15, 20, 50, 30, -20, -45, -25, 10, 40, 15, -5, 30]
+    plant = make_plant({'joint_noise_rad': D(0.2)})
+    servos = [DihedralServo(DihedralServoConfig(variant='paper')) for _ in range(2)]
+    log = run_servo(plant, servos, steps_fn(steps, 1.0), 1.0 * len(steps), GLIDE_TILT)
+    final, motion = settle_errors(log, steps, 1.0)
+    err = np.abs(final)
+    assert np.mean(err) <= 5.0
+    assert np.median(err) <= 5.0
+    assert np.max(err) <= 10.5          # it can never stop further out than its deadzone (+noise)
+    assert np.max(motion) < 0.05        # no oscillation without load
+
+
+@needs_plant
+def test_servo_on_the_other_crank_half():
+    # Crank at pi: phi = A/2 sin(psi) falls with a positive command (branch -1).
+    plant = make_plant({'joint_noise_rad': D(0.2)}, crank_rad=(math.pi, math.pi))
+    servos = [DihedralServo(DihedralServoConfig(), branch=-1) for _ in range(2)]
+    steps = [0, 15, 12, -20]
+    log = run_servo(plant, servos, steps_fn(steps, HOLD_S), HOLD_S * len(steps), GLIDE_TILT)
+    final, motion = settle_errors(log, steps, HOLD_S)
+    assert np.max(np.abs(final)) <= 2.0 and np.max(motion) < 0.05

@@ -1,0 +1,220 @@
+"""Mode state machine: requests, guards, ramps, timeouts, aborts (time passed in)."""
+import pytest
+
+from tiltwing_control.modes import (DIRECTIONAL, GLIDE, HOVER, IDLE, ModeConfig, ModeInputs,
+                                    ModeMachine)
+
+OK = ModeInputs(feedback_ok=True, pll_locked=False, wings_stopped=False)
+LOCKED = ModeInputs(feedback_ok=True, pll_locked=True, wings_stopped=False)
+STOPPED = ModeInputs(feedback_ok=True, pll_locked=False, wings_stopped=True)
+NOFB = ModeInputs(feedback_ok=False)
+
+
+def run(m, t0, t1, inputs, dt=0.01):
+    t = t0
+    st = None
+    while t < t1 - 1e-9:
+        t = round(t + dt, 9)
+        st = m.update(t, inputs)
+    return st, t
+
+
+def hovering(cfg=None):
+    m = ModeMachine(cfg or ModeConfig())
+    assert m.request(HOVER, 0.0, OK)[0]
+    st, t = run(m, 0.0, 1.2, OK)
+    st = m.update(t + 0.01, LOCKED)
+    assert st.mode == HOVER
+    return m, t + 0.01
+
+
+def test_unknown_mode_is_refused():
+    m = ModeMachine()
+    for bad in (7, -1, 'HOVER', 1.0, True):
+        ok, why = m.request(bad, 0.0, OK)
+        assert not ok and 'unknown mode' in why
+
+
+def test_not_allowed_from_here():
+    m = ModeMachine()
+    ok, why = m.request(DIRECTIONAL, 0.0, OK)
+    assert not ok and 'not allowed from here' in why and 'HOVER first' in why
+    ok, why = m.request(GLIDE, 0.0, OK)
+    assert not ok and 'not allowed from here' in why
+    assert m.mode == IDLE
+
+
+def test_guards():
+    m = ModeMachine()
+    ok, why = m.request(HOVER, 0.0, NOFB)
+    assert not ok and 'guard not met' in why and 'feedback' in why
+    m, t = hovering()
+    ok, why = m.request(DIRECTIONAL, t, OK)          # not locked
+    assert not ok and 'guard not met' in why and 'PLL' in why
+
+
+def test_takeoff_ramps_then_waits_for_lock():
+    m = ModeMachine(ModeConfig(spin_up_s=1.0))
+    ok, why = m.request(HOVER, 0.0, OK)
+    assert ok and 'spinning up' in why
+    sig = []
+    t = 0.0
+    for _ in range(100):
+        t = round(t + 0.01, 9)
+        st = m.update(t, OK)
+        sig.append(st.sigma)
+        assert st.mode == IDLE and st.target_mode == HOVER
+        assert st.motor_owner == 'mixer' and st.sync_enabled
+    assert sig[0] == pytest.approx(0.01) and sig[49] == pytest.approx(0.5) and sig[-1] == 1.0
+    st, t = run(m, t, 2.0, OK)
+    assert st.phase == 'wait_lock' and st.mode == IDLE
+    st = m.update(t + 0.01, LOCKED)
+    assert st.mode == HOVER and st.target_mode == HOVER and st.phase == 'steady'
+
+
+def test_takeoff_times_out_to_idle():
+    m = ModeMachine(ModeConfig(spin_up_s=1.0, lock_timeout_s=2.0, stop_s=0.5))
+    m.request(HOVER, 0.0, OK)
+    st, t = run(m, 0.0, 2.99, OK)
+    assert st.target_mode == HOVER and st.phase == 'wait_lock'
+    st = m.update(3.01, OK)
+    assert any('aborted' in e and 'no PLL lock' in e for e in st.events)
+    assert st.target_mode == IDLE and st.mode == IDLE
+    st, t = run(m, 3.01, 4.0, OK)
+    assert st.mode == IDLE and st.phase == 'steady'
+
+
+def test_hover_directional_blend_and_back():
+    m, t = hovering(ModeConfig(directional_blend_s=1.0))
+    ok, why = m.request(DIRECTIONAL, t, LOCKED)
+    assert ok
+    st, t = run(m, t, t + 0.5, LOCKED)
+    assert st.mix_from == HOVER and st.mix_to == DIRECTIONAL and st.sigma == pytest.approx(0.5, abs=0.02)
+    assert st.mode == HOVER and st.target_mode == DIRECTIONAL
+    st, t = run(m, t, t + 0.6, LOCKED)
+    assert st.mode == DIRECTIONAL and st.phase == 'steady'
+    assert m.request(HOVER, t, LOCKED)[0]
+    st, t = run(m, t, t + 1.1, LOCKED)
+    assert st.mode == HOVER
+
+
+def test_reversal_mid_blend_continues_from_where_it_is():
+    m, t = hovering(ModeConfig(directional_blend_s=1.0))
+    m.request(DIRECTIONAL, t, LOCKED)
+    st, t = run(m, t, t + 0.3, LOCKED)
+    s_fwd = st.sigma
+    ok, why = m.request(HOVER, t, LOCKED)
+    assert ok and 'reversing' in why
+    st = m.update(t + 0.01, LOCKED)
+    assert st.mix_from == DIRECTIONAL and st.mix_to == HOVER
+    assert st.sigma == pytest.approx(1 - s_fwd + 0.01, abs=0.02)     # no jump in the blend
+    st, t = run(m, t, t + 0.4, LOCKED)
+    assert st.mode == HOVER and st.phase == 'steady'
+
+
+def test_feedback_loss_aborts_directional_entry():
+    m, t = hovering(ModeConfig(directional_blend_s=1.0))
+    m.request(DIRECTIONAL, t, LOCKED)
+    st, t = run(m, t, t + 0.5, LOCKED)
+    st = m.update(t + 0.01, NOFB)
+    assert any('aborted' in e for e in st.events)
+    assert st.target_mode == HOVER
+    st, t = run(m, t, t + 1.0, NOFB)
+    assert st.mode == HOVER
+
+
+def test_glide_entry_stops_flapping_then_hands_the_motors_to_the_servo():
+    m, t = hovering(ModeConfig(glide_entry_s=1.0, wing_stop_timeout_s=2.0))
+    ok, why = m.request(GLIDE, t, LOCKED)
+    assert ok and 'dihedral servo' in why
+    st, t = run(m, t, t + 0.5, LOCKED)
+    assert st.phase == 'blend' and not st.sync_enabled and st.motor_owner == 'mixer'
+    st, t = run(m, t, t + 0.6, OK)
+    assert st.phase == 'wait_stop' and st.motor_owner == 'none' and st.mode == HOVER
+    st = m.update(t + 0.01, STOPPED)
+    assert st.mode == GLIDE and st.motor_owner == 'servo' and st.servo_enabled
+
+
+def test_glide_entry_times_out_back_to_hover():
+    m, t = hovering(ModeConfig(glide_entry_s=0.5, wing_stop_timeout_s=1.0, glide_exit_s=0.5))
+    m.request(GLIDE, t, LOCKED)
+    st, t = run(m, t, t + 1.6, OK)       # the wings never stop
+    assert st.target_mode == HOVER
+    st, t = run(m, t, t + 0.6, LOCKED)
+    assert st.mode == HOVER
+
+
+def test_leaving_glide_spins_up_and_waits_for_lock_before_reporting_hover():
+    m, t = hovering(ModeConfig(glide_entry_s=0.5, glide_exit_s=1.0, lock_timeout_s=3.0))
+    m.request(GLIDE, t, LOCKED)
+    st, t = run(m, t, t + 0.6, STOPPED)
+    assert st.mode == GLIDE
+    ok, why = m.request(DIRECTIONAL, t, OK)
+    assert not ok and 'through HOVER' in why
+    ok, why = m.request(HOVER, t, OK)
+    assert ok and 'PLL' in why
+    st, t = run(m, t, t + 1.5, OK)
+    assert st.mode == GLIDE and st.target_mode == HOVER and st.phase == 'wait_lock'
+    assert st.motor_owner == 'mixer' and st.sync_enabled and not st.servo_enabled
+    st = m.update(t + 0.01, LOCKED)
+    assert st.mode == HOVER
+
+
+def test_leaving_glide_without_lock_aborts_back_to_glide():
+    m, t = hovering(ModeConfig(glide_entry_s=0.5, glide_exit_s=0.5, lock_timeout_s=1.0,
+                               wing_stop_timeout_s=1.0))
+    m.request(GLIDE, t, LOCKED)
+    st, t = run(m, t, t + 0.6, STOPPED)
+    m.request(HOVER, t, OK)
+    st, t = run(m, t, t + 1.6, OK)
+    assert st.target_mode == GLIDE
+    st, t = run(m, t, t + 0.6, STOPPED)
+    assert st.mode == GLIDE and st.motor_owner == 'servo'
+
+
+def test_idle_is_always_accepted_and_ramps_down():
+    m, t = hovering(ModeConfig(stop_s=0.5))
+    m.request(DIRECTIONAL, t, LOCKED)
+    st, t = run(m, t, t + 0.2, LOCKED)
+    ok, why = m.request(IDLE, t, LOCKED)
+    assert ok and 'stopping' in why
+    st = m.update(t + 0.01, LOCKED)
+    assert st.target_mode == IDLE and st.mix_to == IDLE and st.motor_owner == 'mixer'
+    st, t = run(m, t, t + 0.6, LOCKED)
+    assert st.mode == IDLE and st.motor_owner == 'none'
+
+
+def test_requests_during_a_transition():
+    m, t = hovering(ModeConfig(glide_entry_s=1.0))
+    m.request(GLIDE, t, LOCKED)
+    ok, why = m.request(GLIDE, t + 0.1, LOCKED)
+    assert ok and 'already' in why
+    ok, why = m.request(DIRECTIONAL, t + 0.2, LOCKED)
+    assert not ok and 'in progress' in why
+    ok, _ = m.request(HOVER, t + 0.3, LOCKED)       # back to where it came from
+    assert ok
+
+
+def test_same_mode_is_a_no_op():
+    m, t = hovering()
+    ok, why = m.request(HOVER, t, LOCKED)
+    assert ok and 'already in HOVER' in why
+
+
+def test_time_must_not_go_backwards():
+    m = ModeMachine()
+    m.update(1.0, OK)
+    with pytest.raises(ValueError, match='t_s'):
+        m.update(0.5, OK)
+
+
+def test_glide_from_idle_only_when_allowed():
+    m = ModeMachine(ModeConfig(allow_glide_from_idle=True, glide_entry_s=0.2))
+    assert m.request(GLIDE, 0.0, OK)[0]
+    st, t = run(m, 0.0, 0.3, STOPPED)
+    assert st.mode == GLIDE
+
+
+def test_bad_config():
+    with pytest.raises(ValueError, match='stop_s'):
+        ModeConfig(stop_s=-1.0)

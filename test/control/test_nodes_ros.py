@@ -1,0 +1,139 @@
+"""The three control nodes as real processes with the simulated rig over real DDS.
+
+Private ROS domain, loopback only (test/conftest.py). Generous timeouts, no timing
+assertions. Needs the built workspace (scripts/test.sh); skipped otherwise.
+"""
+import math
+import sys
+import threading
+import time
+
+import pytest
+
+pytestmark = pytest.mark.ros
+
+rclpy = pytest.importorskip('rclpy')
+pytest.importorskip('tiltwing_msgs')
+pytest.importorskip('tiltwing_common')
+
+from geometry_msgs.msg import WrenchStamped  # noqa: E402
+from std_msgs.msg import Float64MultiArray  # noqa: E402
+from tiltwing_msgs.msg import FlightMode, WingSync  # noqa: E402
+from tiltwing_msgs.srv import SetMode  # noqa: E402
+from tiltwing_common import qos  # noqa: E402
+
+
+def exe(pkg, name):
+    from ament_index_python.packages import get_package_prefix
+    return [sys.executable, f'{get_package_prefix(pkg)}/lib/{pkg}/{name}']
+
+
+def params_file():
+    from ament_index_python.packages import get_package_share_directory
+    return f"{get_package_share_directory('tiltwing_control')}/config/control.yaml"
+
+
+def wait(pred, timeout_s, what):
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline:
+        v = pred()
+        if v:
+            return v
+        time.sleep(0.05)
+    pytest.fail(f'timed out after {timeout_s} s waiting for {what}')
+
+
+class Latest:
+    def __init__(self):
+        self.lock = threading.Lock()
+        self.msg = None
+        self.count = 0
+
+    def __call__(self, msg):
+        with self.lock:
+            self.msg = msg
+            self.count += 1
+
+
+def start_graph(g, ns=''):
+    """The flight graph from its launch file (plant:=sim), as CI and users start it."""
+    g.launch('tiltwing_control', 'flight.launch.xml', plant='sim', namespace=ns)
+
+
+def call(node, client, mode, timeout_s=10.0):
+    assert client.wait_for_service(timeout_sec=timeout_s), 'set_mode service not available'
+    fut = client.call_async(SetMode.Request(mode=mode))
+    wait(fut.done, timeout_s, f'set_mode({mode}) response')
+    return fut.result()
+
+
+@pytest.mark.parametrize('ns', ['', '/robot1'])
+def test_modes_sync_and_glide_over_dds(ros_graph, ns):
+    g = ros_graph
+    start_graph(g, ns)
+    node = g.node('control_test_client')
+    prefix = (ns.strip('/') + '/') if ns else ''
+    mode, sync, motor = Latest(), Latest(), Latest()
+    node.create_subscription(FlightMode, prefix + 'flight_mode', mode, qos.STATUS)
+    node.create_subscription(WingSync, prefix + 'wing_sync/status', sync, qos.STATUS)
+    node.create_subscription(Float64MultiArray, prefix + 'actuators/motor_command', motor, qos.COMMAND)
+    wrench_pub = node.create_publisher(WrenchStamped, prefix + 'control/wrench_command', qos.COMMAND)
+    dihedral_pub = node.create_publisher(Float64MultiArray, prefix + 'glide/dihedral_command', qos.COMMAND)
+    client = node.create_client(SetMode, prefix + 'mode_manager/set_mode')
+    g.spin()
+    stop = threading.Event()
+
+    def demand():
+        while not stop.is_set():
+            w = WrenchStamped()
+            w.header.frame_id = 'base_link'
+            w.wrench.force.z = 0.30
+            wrench_pub.publish(w)
+            time.sleep(0.02)
+    th = threading.Thread(target=demand, daemon=True)
+    th.start()
+    try:
+        wait(lambda: mode.msg is not None and mode.msg.mode == FlightMode.IDLE, 30.0, 'flight_mode IDLE (latched)')
+        r = call(node, client, 7)
+        assert not r.accepted and 'unknown mode' in r.reason
+        r = call(node, client, FlightMode.DIRECTIONAL)
+        assert not r.accepted and 'not allowed from here' in r.reason
+        # Take-off on the rig: spin-up, PLL lock, then HOVER is reported.
+        wait(lambda: call(node, client, FlightMode.HOVER).accepted, 30.0, 'HOVER accepted (wing feedback)')
+        wait(lambda: mode.msg.mode == FlightMode.HOVER, 30.0, 'HOVER reported')
+        wait(lambda: sync.msg is not None and sync.msg.locked, 30.0, 'wing_sync/status locked')
+        wait(lambda: motor.msg is not None and min(motor.msg.data) > 0.1, 30.0, 'flapping motor commands')
+        # Bad input is refused and never reaches an actuator.
+        bad = WrenchStamped()
+        bad.wrench.torque.x = math.nan
+        wrench_pub.publish(bad)
+        # Glide: flapping stops, the servo takes the motors; a dihedral command is accepted.
+        r = call(node, client, FlightMode.GLIDE)
+        assert r.accepted, r.reason
+        wait(lambda: mode.msg.mode == FlightMode.GLIDE, 30.0, 'GLIDE reported')
+        dihedral_pub.publish(Float64MultiArray(data=[0.1, 0.1]))
+        time.sleep(1.0)
+        # Leaving glide spins up again and waits for the lock.
+        r = call(node, client, FlightMode.HOVER)
+        assert r.accepted and 'PLL' in r.reason
+        wait(lambda: mode.msg.mode == FlightMode.HOVER, 30.0, 'HOVER after GLIDE')
+        r = call(node, client, FlightMode.IDLE)
+        assert r.accepted
+        wait(lambda: mode.msg.mode == FlightMode.IDLE, 30.0, 'IDLE')
+    finally:
+        stop.set()
+        th.join(timeout=2.0)
+    codes = g.stop_processes()
+    for label in ('wing_sync', 'mode_manager', 'dihedral_servo'):
+        assert codes.get(label) in (0, -2, 130, None), (label, codes, g.output(label))
+    assert 'wrench.torque' in g.output('mode_manager')      # the NaN demand was refused with its field
+
+
+def test_bad_parameter_file_is_refused_with_its_name(ros_graph, tmp_path):
+    bad = tmp_path / 'bad.yaml'
+    bad.write_text('/**/wing_sync:\n  ros__parameters:\n    sync.loop_bandwidth_hz: 500.0\n')
+    p = ros_graph.run('wing_sync', exe('tiltwing_control', 'wing_sync') + ['--ros-args', '--params-file', str(bad)])
+    wait(lambda: p.returncode is not None, 30.0, 'wing_sync to exit')
+    assert p.returncode == 2
+    out = ros_graph.output('wing_sync')
+    assert 'sync.loop_bandwidth_hz' in out
