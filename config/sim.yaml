@@ -8,11 +8,11 @@
     ideal_frequency_hz: 10.0   # ideal drive: flapping frequency at motor command 1.0
     real_time_factor: 1.0      # simulated s per wall s; 0.0 = as fast as possible
     seed: 0
-    dt_s: 0.0005               # fixed integration step
+    dt_s: 0.001                # fixed integration step (docs/sim_model.md: convergence)
     wind_mps: [0.0, 0.0, 0.0]  # steady wind (rig: base_link axes; free: odom axes)
     command_timeout_s: 0.5     # no motor command for this long -> motors stop
     joint_state_rate_hz: 500.0
-    wrench_rate_hz: 500.0
+    wrench_rate_hz: 250.0
     imu_rate_hz: 250.0
     odom_rate_hz: 100.0
-    clock_rate_hz: 1000.0
+    clock_rate_hz: 500.0

@@ -134,7 +134,7 @@ def rig_mean_wrench(motor, tilt_rad, settle_s: float = 0.4, cycles: int = 4, ove
     plant.reset(tilt_rad=tuple(tilt_rad))
     for _ in range(int(round(settle_s / plant.dt_s))):
         plant.step(motor, tilt_rad)
-    crank = (lambda: list(plant.crank_rad)) if hasattr(plant, 'crank_rad') else (lambda: list(plant._psi))
+    crank = lambda: list(plant.crank_rad)  # noqa: E731
     start = crank()
     acc = np.zeros((2, 6))
     n = np.zeros(2)

@@ -143,3 +143,27 @@ def test_clean_exit(rig):
     graph, _ = rig
     codes = graph.stop_processes()
     assert codes == {'sim': 0}, graph.output('sim')
+
+
+def test_free_mode_falls_under_gravity_with_motors_off(ros_graph, tmp_path):
+    from nav_msgs.msg import Odometry
+    # Aerodynamics off through the launch file's overrides argument: a pure ballistic check.
+    overrides = tmp_path / 'no_aero.yaml'
+    overrides.write_text('/**:\n  ros__parameters:\n    aero: false\n')
+    ros_graph.launch('tiltwing_sim', 'sim.launch.xml', plant_mode='free', real_time_factor='2.0',
+                     overrides=str(overrides))
+    node = ros_graph.node('odom_client')
+    odom = []
+    node.create_subscription(Odometry, 'sim/odom', odom.append, qos.SENSOR)
+    ros_graph.spin()
+    wait_for(lambda: len(odom) > 5, 30.0, what='sim/odom')
+    t0 = PlantClient.t(odom[0].header.stamp)
+    wait_for(lambda: PlantClient.t(odom[-1].header.stamp) > t0 + 0.5, 30.0, what='0.5 s of free fall')
+    samples = list(odom)
+    assert samples[-1].header.frame_id == 'odom' and samples[-1].child_frame_id == 'base_link'
+    t = np.array([PlantClient.t(m.header.stamp) for m in samples])
+    z = np.array([m.pose.pose.position.z for m in samples])
+    sel = t <= t0 + 0.5
+    # Fitted vertical acceleration of the body, wings still: -g (REP-103: z up).
+    acc = 2.0 * np.polyfit(t[sel] - t[sel][0], z[sel], 2)[0]
+    assert acc == pytest.approx(-9.81, rel=0.05)

@@ -20,12 +20,20 @@ Terms (each available separately, per wing):
 * ``drag``: Eq. 5, along w.
 * ``lift``: Eq. 4, perpendicular to w on the suction side.  Eqs. 7-8 are the
   projection of these two onto X_W, Z_W.
-* ``rotational``: Eq. 9, C_r rho c^2 thetadot |w| along Z_W (Kramer sign:
-  pitching up adds to the normal force, as the paper in attached flow).
+* ``rotational``: Eq. 9, C_r rho c^2 thetadot |w| along Z_W, exactly as
+  Eqs. 9 and 11 (Kramer sign in attached flow: pitching up adds to the normal
+  force).  No flip for trailing-edge-first flow: that would make the force
+  jump when the chord passes perpendicular to the flow in mid-rotation.
 * ``added_mass``: Eq. 10 in the form of its sources (Sane & Dickinson 2001,
   Chin & Lentink 2016): rho pi c^2/4 (r phiddot sin a + r phidot adot cos a)
   along Z_W, at mid-chord; the printed Eq. 10 has |dV/dt| and alpha where the
   sources have the signed acceleration and alpha-dot (see sim_model.md).
+  With ``added_mass_model='impulse'`` (default) the force is the full rate of
+  change of the fluid impulse, -d/dt(m_a u_n n): the normal part above plus
+  the parts from the turning normal (chordwise, and spanwise from phidot).
+  It averages to exactly zero over a periodic cycle, as potential-flow added
+  mass must; the normal-only form ('normal') leaves a spurious mean spanwise
+  force (about -0.08 N on F_x at 10 Hz).
 
 alpha is the acute angle between chord line and flow (0..pi/2) for the
 coefficients; the force directions come from the vectors, so reversed flow
@@ -86,15 +94,18 @@ class BladeElementModel:
     ``evaluate(kin)`` takes, per wing, the tuple
     ``(phidot, theta, thetadot, a_j, a_i, a_r, b_j, b_i)`` with
     V_j(r) = a_j + b_j r, V_i(r) = a_i + b_i r, V_r = a_r (radial free stream)
-    and returns per wing a list of 25 floats: for each of
-    (drag, lift, rotational, added_mass, added_mass per unit phiddot) the
-    section loads (F_t, F_n, R_t, R_n, M_le):
+    and returns per wing 14 floats: the total section loads (F_t, F_n, R_t, R_n,
+    M_le, F_r, C_r) and the added-mass part per unit phiddot.  ``expand(last_raw[k])``
+    gives the per-term breakdown, 42 floats: blocks of 7 for (drag, lift,
+    rotational, added_mass, added_mass per unit phiddot, total), each block
 
     * F_t, F_n: force along e_phi and z (N);
     * R_t, R_n: sum of r F_t, r F_n (N m), so R_t is the generalised force on
       phi (aerodynamic torque about the flapping axis, signed with phi);
     * M_le: sum of x (c x F) (N m), the moment about the LE in the section
-      plane; the generalised force on theta is -M_le.
+      plane; the generalised force on theta is -M_le;
+    * F_r: spanwise force along e_r (N), C_r: its sum of chordwise lever x F_r
+      (N m); only the impulse form of the added mass has them.
     """
 
     def __init__(self, wing: WingParams, aero: AeroParams, n_elements: int = None):
@@ -107,8 +118,30 @@ class BladeElementModel:
         self._W = np.stack([np.full(n, dr), dr * r, dr * r * r], axis=1)
         self.S0, self.S1, self.S2 = (float(x) for x in self._W.sum(axis=0))
         self._R1 = np.stack([np.ones(n), r])
-        self._buf = np.zeros((2, 5, n))
-        self._bP, self._bQ, self._bR, self._bMD, self._bML = (self._buf[:, i] for i in range(5))
+        # per-element rows summed by one matmul: 0 |w|sgn, 1 |w|, 2 |w|sgn S_l,
+        # 3 |w| S_d, 4 unused, 5-8 rows 0-3 times x_cp*[dot, crs, dot, crs]
+        buf = self._buf = np.zeros((2, 9, n))
+        self._b_ws, self._b_w = buf[:, 0], buf[:, 1]
+        self._b_pair, self._b_pairS = buf[:, 0:2], buf[:, 2:4]
+        self._b_rot = buf[:, 4]
+        self._b_four = buf[:, 0:4].reshape(2, 2, 2, n)
+        self._b_mom = buf[:, 5:9].reshape(2, 2, 2, n)
+        assert np.shares_memory(self._b_four, buf) and np.shares_memory(self._b_mom, buf)
+        # preallocated work arrays and their views (the hot path allocates nothing big)
+        self._C = np.empty((2, 2, 2))
+        self._X = np.empty((2, 2, n))
+        self._dot, self._crs = self._X[:, 0], self._X[:, 1]
+        self._aX = np.empty((2, 2, n))
+        self._aX0, self._aX1 = self._aX[:, 0], self._aX[:, 1]
+        self._alpha = np.empty((2, n))
+        self._alpha3 = self._alpha[:, None, :]
+        self._S = np.empty((2, 2, n))
+        self._tmp = np.empty((2, n))
+        self._xcp = np.empty((2, n))
+        self._xcp3 = self._xcp[:, None, :]
+        self._F = np.empty((2, 2, n))
+        self._F4 = self._F[:, None]
+        self._sums = np.empty((2, 9, 3))
         c = wing.chord_m
         rho = aero.rho_kg_m3
         self.c = c
@@ -117,10 +150,16 @@ class BladeElementModel:
         self.ma = rho * math.pi * c * c / 4.0
         self.cl = tuple(aero.cl_coeffs)
         self.cd = tuple(aero.cd_coeffs)
+        (la, lb, lk, lp), (da, db, dk, dp) = self.cl, self.cd
+        # C_d = da - db cos(dk a - dp) = da - db sin(dk a - dp + pi/2)
+        col = lambda x, y: np.array([[x], [y]])
+        self._ck, self._cp = col(lk, dk), col(lp, dp - 0.5 * math.pi)
+        self._aff = (la, lb, da, -db)
         self.cop_fixed = aero.cop_model == 'fixed'
         self.cop_frac = aero.cop_fixed_fraction
         self.rot_frac = aero.rotational_cop_fraction
         self.on = (aero.translational, aero.translational, aero.rotational, aero.added_mass)
+        self.impulse = aero.added_mass_model == 'impulse'
 
     # -- hot path --------------------------------------------------------
     def evaluate(self, kin: Sequence[Sequence[float]]) -> List[List[float]]:
@@ -132,70 +171,117 @@ class BladeElementModel:
             # dot = c.w and crs = c x w, both affine in r
             d0, d1 = -st * aj - ct * ai, -st * et - ct * bi
             x0, x1 = -st * ai + ct * aj, -st * bi + ct * et
-            coef.append(((d0, d1), (x0, x1)))
-            pre.append((st, ct, et, d0, d1))
-        X = np.array(coef) @ self._R1
-        dot, crs = X[:, 0], X[:, 1]
-        wabs = np.sqrt(dot * dot + crs * crs)
-        alpha = np.arctan2(np.abs(crs), np.abs(dot))
-        a, b, k, p = self.cl
-        cl = np.sin(k * alpha - p)
-        cl *= b
-        cl += a
-        a, b, k, p = self.cd
-        cd = np.cos(k * alpha - p)
-        cd *= -b
-        cd += a
-        P, Q = self._bP, self._bQ
-        np.multiply(wabs, cd, out=P)
-        np.multiply(wabs, cl, out=Q)
-        Q *= np.sign(dot * crs)
-        np.copysign(wabs, dot, out=self._bR)
+            coef += (d0, d1, x0, x1)
+            pre.append((st, ct, et, d0, d1, x0, x1))
+        self._C.flat[:] = coef
+        X = np.matmul(self._C, self._R1, out=self._X)     # (2 wings, [dot, crs], n)
+        dot, crs = self._dot, self._crs
+        wabs = np.hypot(dot, crs, out=self._b_w)           # row 1: |w|
+        np.abs(X, out=self._aX)
+        alpha = np.arctan2(self._aX1, self._aX0, out=self._alpha)   # acute angle chord line / flow
+        # sin parts of [C_l, C_d] in one call (cos folded into sin); the affine
+        # parts a + b*S are applied after the spanwise sums
+        S = np.multiply(self._alpha3, self._ck, out=self._S)
+        np.subtract(S, self._cp, out=S)
+        np.sin(S, out=S)
+        np.copysign(wabs, np.multiply(dot, crs, out=self._tmp), out=self._b_ws)   # row 0: |w| sgn (lift side)
+        np.multiply(self._b_pair, S, out=self._b_pairS)         # rows 2, 3: |w| sgn S_l, |w| S_d
         if self.cop_fixed:
-            xcp = self.cop_frac
+            np.multiply(X, self.cop_frac, out=self._F)
         else:
-            xcp = alpha * (0.82 * _INV_PI)
-            xcp += 0.05
-        np.multiply(P, crs, out=self._bMD)
-        self._bMD *= xcp
-        np.multiply(Q, dot, out=self._bML)
-        self._bML *= xcp
-        sums = (self._buf @ self._W).tolist()
+            xcp = np.multiply(alpha, 0.82 * _INV_PI, out=self._xcp)
+            np.add(xcp, 0.05, out=xcp)
+            np.multiply(self._xcp3, X, out=self._F)             # [x dot, x crs]
+        np.multiply(self._b_four, self._F4, out=self._b_mom)    # rows 5-8: moments about the LE
+        sums = np.matmul(self._buf, self._W, out=self._sums).tolist()
+        raw = [(kin[0], pre[0], sums[0]), (kin[1], pre[1], sums[1])]
+        self.last_raw = raw
+        return [self._totals(*raw[0]), self._totals(*raw[1])]
 
-        ks, kr, ma, c = self.ks, self.kr, self.ma, self.c
-        S0, S1, S2 = self.S0, self.S1, self.S2
+    def _combine(self, sw):
+        la, lb, da, db = self._aff
+        (l0, l1, l2), (d0_, d1_, d2_), (m0_, m1_, m2_), (e0_, e1_, e2_) = sw[:4]
+        Q = (la * l0 + lb * m0_, la * l1 + lb * m1_, la * l2 + lb * m2_)
+        P = (da * d0_ + db * e0_, da * d1_ + db * e1_, da * d2_ + db * e2_)
+        return Q, P, (d0_, d1_), la * sw[5][0] + lb * sw[7][0], da * sw[6][0] + db * sw[8][0]
+
+    def _totals(self, kin, pre, sw):
+        """Hot path: sum of the four terms (7 section loads) and the added mass per unit phiddot (7)."""
+        phidot, th, thd, aj, ai, ar, bj, bi = kin
+        st, ct, et, d0, d1, x0, x1 = pre
+        (Q0, Q1, Q2), (P0, P1, P2), (R0, R1), ML0, MD0 = self._combine(sw)
+        ks, c = self.ks, self.c
         on_t, _, on_r, on_a = self.on
-        out = []
-        for w in range(2):
-            phidot, th, thd, aj, ai, ar, bj, bi = kin[w]
-            st, ct, et, d0, d1 = pre[w]
-            (P0, P1, P2), (Q0, Q1, Q2), (R0, R1, _), (MD0, _, _), (ML0, _, _) = sums[w]
-            if on_t:
-                drag = [ks * (aj * P0 + et * P1), ks * (ai * P0 + bi * P1),
-                        ks * (aj * P1 + et * P2), ks * (ai * P1 + bi * P2), ks * c * MD0]
-                lift = [-ks * (ai * Q0 + bi * Q1), ks * (aj * Q0 + et * Q1),
-                        -ks * (ai * Q1 + bi * Q2), ks * (aj * Q1 + et * Q2), ks * c * ML0]
-            else:
-                drag = [0.0] * 5
-                lift = [0.0] * 5
-            if on_r:
-                m0, m1 = kr * thd * R0, kr * thd * R1
-                rot = [m0 * ct, -m0 * st, m1 * ct, -m1 * st, self.rot_frac * c * m0]
-            else:
-                rot = [0.0] * 5
-            if on_a:
-                # along Z_W: ma (thetadot c.w + cos(theta) dV_j/dt - r cos(theta) phiddot),
-                # dV_j/dt = -phidot V_r from the rotation of e_phi
-                f0 = ma * (thd * (d0 * S0 + d1 * S1) - ct * phidot * ar * S0)
-                g0 = ma * (thd * (d0 * S1 + d1 * S2) - ct * phidot * ar * S1)
-                f1, g1 = -ma * ct * S1, -ma * ct * S2
-                add = [f0 * ct, -f0 * st, g0 * ct, -g0 * st, 0.5 * c * f0]
-                add1 = [f1 * ct, -f1 * st, g1 * ct, -g1 * st, 0.5 * c * f1]
-            else:
-                add = [0.0] * 5
-                add1 = [0.0] * 5
-            out.append(drag + lift + rot + add + add1)
-        return out
+        Ft = Fn = Rt = Rn = Mle = Fr = Cr = 0.0
+        if on_t:
+            Ft = ks * (aj * P0 + et * P1 - ai * Q0 - bi * Q1)
+            Fn = ks * (ai * P0 + bi * P1 + aj * Q0 + et * Q1)
+            Rt = ks * (aj * P1 + et * P2 - ai * Q1 - bi * Q2)
+            Rn = ks * (ai * P1 + bi * P2 + aj * Q1 + et * Q2)
+            Mle = ks * c * (MD0 + ML0)
+        if on_r:
+            m0, m1 = self.kr * thd * R0, self.kr * thd * R1
+            Ft += m0 * ct
+            Fn -= m0 * st
+            Rt += m1 * ct
+            Rn -= m1 * st
+            Mle += self.rot_frac * c * m0
+        if not on_a:
+            return [Ft, Fn, Rt, Rn, Mle, Fr, Cr, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]
+        add, add1 = self._added_mass(kin, pre)
+        return [Ft + add[0], Fn + add[1], Rt + add[2], Rn + add[3], Mle + add[4], add[5], add[6]] + add1
+
+    def _added_mass(self, kin, pre):
+        phidot, th, thd, aj, ai, ar, bj, bi = kin
+        st, ct, et, d0, d1, x0, x1 = pre
+        ma, c, S0, S1, S2 = self.ma, self.c, self.S0, self.S1, self.S2
+        # normal part (Eq. 10 / Sane & Dickinson): along Z_W, at mid-chord,
+        # ma (thetadot c.w + cos(theta) dV_j/dt - r cos(theta) phiddot), dV_j/dt = -phidot V_r
+        f0 = ma * (thd * (d0 * S0 + d1 * S1) - ct * phidot * ar * S0)
+        g0 = ma * (thd * (d0 * S1 + d1 * S2) - ct * phidot * ar * S1)
+        f1, g1 = -ma * ct * S1, -ma * ct * S2
+        Ft, Fn, Fr = f0 * ct, -f0 * st, 0.0
+        Rt, Rn = g0 * ct, -g0 * st
+        if self.impulse:
+            # rest of -d/dt(ma u_n n): the normal turns with thetadot (along the
+            # chord) and with phidot (spanwise), u_n = -(c x w)
+            xs0, xs1 = x0 * S0 + x1 * S1, x0 * S1 + x1 * S2
+            fc0, fc1 = ma * thd * xs0, ma * thd * xs1
+            Ft -= st * fc0
+            Fn -= ct * fc0
+            Rt -= st * fc1
+            Rn -= ct * fc1
+            Fr = -ma * ct * phidot * xs0
+        return ([Ft, Fn, Rt, Rn, 0.5 * c * f0, Fr, 0.5 * c * Fr],
+                [f1 * ct, -f1 * st, g1 * ct, -g1 * st, 0.5 * c * f1, 0.0, 0.0])
+
+    def expand(self, raw) -> List[float]:
+        """Per-term section loads of one wing from ``last_raw[k]``: 42 floats, blocks of 7 for
+        (drag, lift, rotational, added_mass, added_mass per unit phiddot, total)."""
+        if raw is None:
+            return [0.0] * 42
+        kin, pre, sw = raw
+        phidot, th, thd, aj, ai, ar, bj, bi = kin
+        st, ct, et, d0, d1, x0, x1 = pre
+        (Q0, Q1, Q2), (P0, P1, P2), (R0, R1), ML0, MD0 = self._combine(sw)
+        ks, kr, c = self.ks, self.kr, self.c
+        on_t, _, on_r, on_a = self.on
+        z7 = [0.0] * 7
+        if on_t:
+            drag = [ks * (aj * P0 + et * P1), ks * (ai * P0 + bi * P1),
+                    ks * (aj * P1 + et * P2), ks * (ai * P1 + bi * P2), ks * c * MD0, 0.0, 0.0]
+            lift = [-ks * (ai * Q0 + bi * Q1), ks * (aj * Q0 + et * Q1),
+                    -ks * (ai * Q1 + bi * Q2), ks * (aj * Q1 + et * Q2), ks * c * ML0, 0.0, 0.0]
+        else:
+            drag = lift = z7
+        if on_r:
+            m0, m1 = kr * thd * R0, kr * thd * R1
+            rot = [m0 * ct, -m0 * st, m1 * ct, -m1 * st, self.rot_frac * c * m0, 0.0, 0.0]
+        else:
+            rot = z7
+        add, add1 = self._added_mass(kin, pre) if on_a else (z7, z7)
+        tot = [drag[i] + lift[i] + rot[i] + add[i] for i in range(7)]
+        return drag + lift + rot + add + add1 + tot
 
     # -- reference / inspection path -------------------------------------
     def element_table(self, phidot, theta, thetadot, v_j, v_i, v_r=0.0, phiddot=0.0) -> Dict[str, np.ndarray]:
@@ -228,13 +314,17 @@ class BladeElementModel:
         perp = np.stack([-what[:, 1], what[:, 0]], axis=-1)
         drag = (q * cd)[:, None] * what
         lift = (q * cl * np.sign(dot * crs))[:, None] * perp
-        rot = (self.kr * thetadot * wabs * np.sign(dot) * dr)[:, None] * nw
+        rot = (self.kr * thetadot * wabs * dr)[:, None] * nw
         adot = thetadot * dot + ct * (-phidot * v_r) - ct * phiddot * r
         add = (self.ma * adot * dr)[:, None] * nw
+        if self.impulse:
+            add = add + (self.ma * thetadot * crs * dr)[:, None] * ch
+        add_r = -self.ma * ct * phidot * crs * dr if self.impulse else np.zeros_like(r)
         on_t, _, on_r, on_a = self.on
         terms = {'drag': drag * on_t, 'lift': lift * on_t, 'rotational': rot * on_r, 'added_mass': add * on_a}
         out = {'r_m': r, 'alpha_rad': alpha, 'alpha_paper_rad': angle_of_attack_paper(theta, phidot * r, v_i, v_j),
                'cl': cl, 'cd': cd}
+        out['added_mass_r_n'] = add_r * on_a
         for name, f in terms.items():
             out[name + '_tn_n'] = f
             out[name + '_wing_n'] = np.stack([f @ ch, f @ nw], axis=-1)

@@ -84,7 +84,7 @@ class MotorParams(_Validated):
 
     kv_rpm_per_v: float = _p(7500.0, 'rpm/V', 'speed constant KV (K_e = K_t = 60/(2 pi KV))', 100.0, 1e5)
     supply_voltage_v: float = _p(3.7, 'V', 'bus voltage (1S, paper PSU 3.7 V)', 0.5, 30.0)
-    resistance_ohm: float = _p(0.79, 'ohm', 'winding + ESC resistance; calibrated so 100 % throttle gives ~10.5 Hz (sim_model.md)', 0.01, 100.0)
+    resistance_ohm: float = _p(1.05, 'ohm', 'winding + ESC resistance; calibrated so 100 % throttle gives ~10.5 Hz (sim_model.md)', 0.01, 100.0)
     rotor_inertia_kgm2: float = _p(2.0e-8, 'kg m^2', 'rotor + gear train inertia at the motor shaft (estimate)', 1e-10, 1e-5)
     gear_ratio: float = _p(19.0, '-', 'reduction motor shaft : crank (paper 19x)', 1.0, 200.0)
     static_friction_nm: float = _p(0.6e-3, 'N m', 'breakaway (stiction) torque of the transmission at the motor shaft', 0.0, 0.1)
@@ -108,8 +108,8 @@ class BodyParams(_Validated):
     mass_kg: float = _p(0.030, 'kg', 'total mass incl. wings (Table I target 30 g)', 0.001, 1.0)
     d_y_m: float = _p(0.020, 'm', 'lateral offset D_y of each unit centre of rotation', 0.0, 0.2)
     d_z_m: float = _p(0.030, 'm', 'height D_z of the units above the centre of mass', -0.2, 0.2)
-    inertia_kgm2: Tuple[float, float, float] = _p((1.69e-5, 1.07e-5, 1.46e-5), 'kg m^2',
-                                                  'principal inertia (Ixx, Iyy, Izz) about the CoM, base_link axes (estimate, sim_model.md)', 1e-8, 1.0, length=3)
+    inertia_kgm2: Tuple[float, float, float] = _p((2.99e-5, 2.54e-5, 1.72e-5), 'kg m^2',
+                                                  'principal inertia (Ixx, Iyy, Izz) about the CoM, base_link axes (plant.body_inertia_estimate, sim_model.md)', 1e-8, 1.0, length=3)
     ground_enabled: bool = _p(False, '-', 'free mode: inelastic ground plane at z = 0 of odom')
 
 
@@ -129,6 +129,7 @@ class AeroParams(_Validated):
     translational: bool = _p(True, '-', 'include translational lift and drag (Eqs. 4-8)')
     rotational: bool = _p(True, '-', 'include the rotational force (Eq. 9)')
     added_mass: bool = _p(True, '-', 'include the added-mass force (Eq. 10)')
+    added_mass_model: str = _p('impulse', '-', "'impulse': -d/dt of the fluid impulse (zero cycle mean); 'normal': Eq. 10 normal part only", choices=('impulse', 'normal'))
 
 
 @dataclass(frozen=True)
@@ -143,11 +144,11 @@ class ServoParams(_Validated):
 class SimParams(_Validated):
     """Top-level parameter set of the plant; sub-sections are nested dataclasses."""
 
-    dt_s: float = _p(0.5e-3, 's', 'fixed integration step', 1e-6, 0.01)
+    dt_s: float = _p(1.0e-3, 's', 'fixed integration step (1 ms: real-time default; see sim_model.md convergence)', 1e-6, 0.01)
     plant_mode: str = _p('rig', '-', "'rig' (body fixed, load cell) or 'free' (6-DOF rigid body)", choices=('rig', 'free'))
     motor_model: str = _p('dc', '-', "'dc' (BLDC + friction) or 'ideal' (constant crank speed)", choices=('dc', 'ideal'))
     ideal_frequency_hz: float = _p(10.0, 'Hz', 'ideal drive: crank frequency at command 1.0 (scales with command)', 0.0, 100.0)
-    wind_mps: Tuple[float, float, float] = _p((0.0, 0.0, 0.0), 'm/s', 'steady wind in odom (rig: base_link) axes', -50.0, 50.0, length=3)
+    wind_mps: Tuple[float, float, float] = _p((0.0, 0.0, 0.0), 'm/s', 'steady air velocity in odom axes (rig: base_link); the paper fan = (-6, 0, 0)', -50.0, 50.0, length=3)
     seed: int = _p(0, '-', 'seed of the sensor-noise generator', 0, 2**32 - 1)
     gravity: bool = _p(True, '-', 'gravity on the body and on the wings')
     aero: bool = _p(True, '-', 'aerodynamic loads on')

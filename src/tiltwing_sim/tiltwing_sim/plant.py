@@ -5,35 +5,40 @@ API (what the ROS node calls; pure Python, no rclpy)::
     from tiltwing_sim.params import SimParams
     from tiltwing_sim.plant import Plant
 
-    plant = Plant(SimParams.from_flat({'plant_mode': 'free'}))
+    plant = Plant(SimParams.from_flat({'plant_mode': 'free'}))   # validated; ValueError names the field
     plant.step([0.9, 0.9], [0.0, 0.0])      # motor_cmd [-1, 1], tilt_cmd_rad; advances dt_s
     plant.run(100, motor_cmd, tilt_cmd)      # N steps with constant commands
-    out = plant.output()                     # PlantOutput: named, unit-suffixed numpy fields
+    out = plant.output(detail=False)         # PlantOutput: named, unit-suffixed numpy fields
     plant.time_s                             # simulated time (s), = steps * dt_s
-    plant.wind_mps = (6.0, 0.0, 0.0)         # settable steady wind (odom / rig axes)
+    plant.wind_mps = (-6.0, 0.0, 0.0)        # settable air velocity (odom; rig: base_link axes)
     plant.reset(position_m=(0, 0, 1))        # new initial state (same params)
+    plant.unit_wrench()                      # (2, 6) aerodynamic [F, T] per unit, frame S (cheap)
+    plant.term_wrenches()                    # (5, 2, 6) total / drag / lift / rotational / added mass
 
-Commands are clamped here too (motor to [-1, 1], tilt to +-servo.limit_rad);
-NaN/inf commands raise ValueError (the node rejects them before).
+``output()`` costs ~20 us with ``detail=False`` (joint states, unit and body
+wrenches, IMU, pose, twist, momentum) and ~90 us with the per-term and
+load-cell breakdown.  Commands are clamped here too (motor to [-1, 1], tilt
+to +-servo.limit_rad); NaN/inf commands raise ValueError.
 
 State per wing: crank angle psi and rate (the Scotch yoke gives
-phi = phi_0 + A/2 sin psi), passive pitch theta and rate (revolute joint at the
-leading edge with inelastic end stops at +-theta_max), tilt beta (servo,
-rate-limited).  In 'free' mode the body has position, attitude quaternion,
-total linear momentum and angular momentum (world), integrated so that
-momentum is exactly conserved when aerodynamics and gravity are off.
+phi = phi_0 + A/2 sin psi), passive pitch theta and rate (revolute joint at
+the leading edge, inelastic end stops at +-theta_max), tilt beta (servo,
+rate-limited).  In 'free' mode the body carries position, attitude, total
+linear momentum and angular momentum (world), integrated in momentum form so
+that they are conserved exactly when aerodynamics and gravity are off.
 
-Integrator: fixed step, semi-implicit (symplectic) Euler for the joints with
-one aerodynamic evaluation per step, exact clamp + momentum-conserving
-inelastic impact at the pitch stops, Karnopp stick-slip for the
-transmission; the body uses a momentum-form Lie-group Euler step.  Frames,
-signs and the model are documented in docs/sim_model.md.
+Integrator: fixed step, one aerodynamic evaluation per step (both wings in
+one numpy pass); Adams-Bashforth-2 rates and trapezoid angles for the joints;
+pitch-stop impacts located within the step with a momentum-conserving crank
+impulse; release from the stop interpolated; Karnopp stick-slip for the
+transmission; Lie-group Euler for the attitude.  Model, frames, signs and the
+convergence study: docs/sim_model.md.
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Dict, Sequence
 
 import numpy as np
@@ -123,7 +128,6 @@ class PlantOutput:
     imu_angular_velocity_rad_s: np.ndarray
     linear_momentum_world_ns: np.ndarray
     angular_momentum_world_nms: np.ndarray
-    extra: Dict[str, float] = field(default_factory=dict)
 
 
 class Plant:
@@ -157,6 +161,11 @@ class Plant:
         self._mass = b.mass_kg
         self._I = tuple(b.inertia_kgm2)
         self._o = ((0.0, b.d_y_m, b.d_z_m), (0.0, -b.d_y_m, b.d_z_m))
+        self._ground = b.ground_enabled
+        self._couple = self._free and p.wing_inertia_coupling
+        self._mR2 = m * self._R2
+        # added-mass inertia about the flapping axis per cos^2(theta) (matches aero's phiddot term)
+        self._ma_S2 = self._aero.ma * self._aero.S2 if (p.aero and p.aero_model.added_mass) else 0.0
         self._rng = np.random.default_rng(p.seed)
         self.wind_mps = p.wind_mps
         self.reset()
@@ -174,6 +183,11 @@ class Plant:
         self._wind = v
 
     @property
+    def crank_rad(self):
+        """Crank angle psi of each wing (left, right), rad, unwrapped (cheap; no output build)."""
+        return (self._psi[0], self._psi[1])
+
+    @property
     def time_s(self) -> float:
         return self._k * self.dt_s
 
@@ -187,14 +201,21 @@ class Plant:
         self._thd = [0.0, 0.0]
         self._stuck = [True, True]
         self._locked = [False, False]
+        self._hist = [[None, None], [None, None]]   # previous (psiddot, thetaddot) for AB2
+        self._thdd_free_prev = [None, None]           # free pitch accel while locked (release timing)
+        self._impact_frac = [-1.0, -1.0]              # pitch-stop impact within the last step (fraction) or -1
+        self._pending = [None, None]                  # crank correction after an impact
+        self._impulse = [None, None]                  # impulsive added-mass load at an impact (S frame)
         self._beta = [float(x) for x in tilt_rad]
         self._betad = [0.0, 0.0]
         self._cmd = [0.0, 0.0]
+        self._volts = [math.nan, math.nan]
         self._tilt_cmd = list(self._beta)
-        self._acc = [(0.0, 0.0), (0.0, 0.0)]         # (phiddot, thetaddot) of the last step
+        self._acc = [(0.0, 0.0), (0.0, 0.0)]         # (phiddot, thetaddot) at the current state
         self._motor_aux = [(math.nan, 0.0, 0.0), (math.nan, 0.0, 0.0)]  # (V, I, tau)
-        self._loads = [[0.0] * 25, [0.0] * 25]
-        self._wrench_S = [(0.0,) * 6, (0.0,) * 6]
+        self._hot = [[0.0] * 14, [0.0] * 14]
+        self._raw = (None, None)
+        self._loads_cache = None
         x, y, z, w = (float(v) for v in orientation_xyzw)
         n = math.sqrt(w * w + x * x + y * y + z * z)
         self._q = (w / n, x / n, y / n, z / n)
@@ -202,7 +223,8 @@ class Plant:
         self._x = tuple(float(v) for v in position_m)
         self._v = tuple(float(v) for v in velocity_world_mps)
         self._w = tuple(float(v) for v in angular_velocity_body_rad_s)
-        self._f_imu = _mtv(self._R, (0.0, 0.0, self._g))
+        self._v_prev = self._v
+        self._joint_trig()
         p_rel, h_rel = self._internal_momentum()
         M = self._mass
         Rp = _mv(self._R, p_rel)
@@ -210,6 +232,8 @@ class Plant:
         Iw = tuple(self._I[i] * self._w[i] for i in range(3))
         self._L = _mv(self._R, tuple(Iw[i] + h_rel[i] for i in range(3)))
         self._eval_loads()
+        self._sol = [self._solve_wing(0), self._solve_wing(1)]
+        self._sol_cmd = list(self._cmd)
 
     # ------------------------------------------------------------------ stepping
     def run(self, n_steps: int, motor_cmd: Sequence[float], tilt_cmd_rad: Sequence[float]) -> None:
@@ -224,96 +248,139 @@ class Plant:
         if not (math.isfinite(u0) and math.isfinite(u1) and math.isfinite(b0) and math.isfinite(b1)):
             raise ValueError('non-finite command')
         lim = self._servo_lim
-        self._cmd = [max(-1.0, min(1.0, u0)), max(-1.0, min(1.0, u1))]
+        cmd = [max(-1.0, min(1.0, u0)), max(-1.0, min(1.0, u1))]
+        if cmd != self._cmd:
+            self._cmd = cmd
+            self._volts = [self._motors[0].voltage(cmd[0]), self._motors[1].voltage(cmd[1])]
         self._tilt_cmd = [max(-lim, min(lim, b0)), max(-lim, min(lim, b1))]
 
         # loads and geometry were evaluated for the current state at the end of the last step
-        loads, geo = self._loads, self._geo
+        # and so were the accelerations (re-solved only if the command changed)
         for k in (0, 1):
-            self._advance_wing(k, loads[k], geo[k], dt)
+            if self._sol_cmd[k] != self._cmd[k]:
+                self._sol[k] = self._solve_wing(k)
+        for k in (0, 1):
+            self._integrate_wing(k, self._sol[k], dt)
+        # tilt servo: rate-limited move toward the setpoint (after the wings used beta)
+        beta, tc = self._beta, self._tilt_cmd
+        if beta != tc or self._betad[0] != 0.0 or self._betad[1] != 0.0:
+            mx = self._servo_rate * dt
+            for k in (0, 1):
+                d = max(-mx, min(mx, tc[k] - beta[k]))
+                beta[k] += d
+                self._betad[k] = d / dt
+        self._joint_trig()
         if self._free:
             self._advance_body(dt)
         self._k += 1
-        # tilt servo: rate-limited move toward the setpoint (after the wings used beta)
-        for k in (0, 1):
-            d = self._tilt_cmd[k] - self._beta[k]
-            mx = self._servo_rate * dt
-            d = max(-mx, min(mx, d))
-            self._beta[k] += d
-            self._betad[k] = d / dt
         self._eval_loads()
+        self._sol = [self._solve_wing(0), self._solve_wing(1)]
+        self._sol_cmd = list(self._cmd)
+        for k in (0, 1):
+            if self._pending[k] is not None:
+                tau, inc = self._pending[k]
+                self._pending[k] = None
+                da = self._sol[k][0] - inc
+                r = (1.0 - tau) * dt
+                self._psid[k] += da * r
+                self._psi[k] += 0.5 * da * r * r
         return self._k * dt
+
+    def _joint_trig(self):
+        """Per-wing trigonometry of the current joint state, shared by the body step and the loads."""
+        h = self._h
+        out = []
+        for k in (0, 1):
+            psi = self._psi[k]
+            sp, cp = math.sin(psi), math.cos(psi)
+            phi = self._phi0[k] + h * sp
+            b, th = self._beta[k], self._th[k]
+            out.append((sp, cp, phi, math.sin(phi), math.cos(phi), math.cos(b), _SIDE[k] * math.sin(b),
+                        math.sin(th), math.cos(th)))
+        self._trig = out
 
     def _eval_loads(self):
         """Aerodynamic section loads of both wings at the current state (one numpy pass)."""
         h = self._h
-        # body quantities seen by the wings (rig: fixed body, wind in base axes)
+        # free stream and gravity seen by the units, base_link axes (rig: fixed body, wind in base axes)
         if self._free:
-            R = self._R
-            wv = self._wind
-            rel = _mtv(R, (wv[0] - self._v[0], wv[1] - self._v[1], wv[2] - self._v[2]))
-            om = self._w
-            g_B = _mtv(R, (0.0, 0.0, -self._g))
+            (r00, r01, r02), (r10, r11, r12), (r20, r21, r22) = self._R
+            wv, v = self._wind, self._v
+            e0, e1, e2 = wv[0] - v[0], wv[1] - v[1], wv[2] - v[2]
+            rx, ry, rz = r00 * e0 + r10 * e1 + r20 * e2, r01 * e0 + r11 * e1 + r21 * e2, r02 * e0 + r12 * e1 + r22 * e2
+            wx, wy, wz = self._w
+            g = -self._g
+            gx, gy, gz = r20 * g, r21 * g, r22 * g
         else:
-            rel = self._wind
-            om = (0.0, 0.0, 0.0)
-            g_B = (0.0, 0.0, -self._g)
+            rx, ry, rz = self._wind
+            wx = wy = wz = 0.0
+            gx, gy, gz = 0.0, 0.0, -self._g
         kin = []
         geo = []
         for k in (0, 1):
             sg = _SIDE[k]
-            psi, psid = self._psi[k], self._psid[k]
-            sp, cp = math.sin(psi), math.cos(psi)
-            phi = self._phi0[k] + h * sp
+            psid = self._psid[k]
+            sp, cp, phi, sf, cf, cb, sb, st, ct = self._trig[k]
             gp = h * cp
             phid = gp * psid
-            o = self._o[k]
-            # free stream at the unit origin and unit angular rate, body axes
-            wo = _cross(om, o)
-            w0 = _body_to_unit((rel[0] - wo[0], rel[1] - wo[1], rel[2] - wo[2]), sg)
-            omS = _body_to_unit((om[0], om[1] + self._betad[k], om[2]), sg)
-            gS = _body_to_unit(g_B, sg)
-            cb, sb = math.cos(self._beta[k]), sg * math.sin(self._beta[k])
+            _, oy, oz = self._o[k]
+            # free stream at the unit origin (minus omega x o), then base -> S: (sg y, -sg x, z)
+            bx, by, bz = rx - (wy * oz - wz * oy), ry + wx * oz, rz - wx * oy
+            sx, sy, sz = sg * by, -sg * bx, bz
+            ox_, oy_, oz_ = sg * (wy + self._betad[k]), -sg * wx, wz
+            gsx, gsy, gsz = sg * gy, -sg * gx, gz
             # S -> stroke frame P (tilt about X_S by sigma*beta)
-            w0P = (w0[0], cb * w0[1] + sb * w0[2], -sb * w0[1] + cb * w0[2])
-            omP = (omS[0], cb * omS[1] + sb * omS[2], -sb * omS[1] + cb * omS[2])
-            gP = (gS[0], cb * gS[1] + sb * gS[2], -sb * gS[1] + cb * gS[2])
-            sf, cf = math.sin(phi), math.cos(phi)
+            py_, pz_ = cb * sy + sb * sz, -sb * sy + cb * sz
+            qy, qz = cb * oy_ + sb * oz_, -sb * oy_ + cb * oz_
+            gP = (gsx, cb * gsy + sb * gsz, -sb * gsy + cb * gsz)
             # e_r = (cf, -sg sf, 0), e_phi = (-sf, -sg cf, 0), z = (0, 0, 1)
-            aj = -sf * w0P[0] - sg * cf * w0P[1]
-            ar = cf * w0P[0] - sg * sf * w0P[1]
-            ai = w0P[2]
-            bj = sg * omP[2]
-            bi = -sg * (-sf * omP[0] - sg * cf * omP[1])
+            aj = -sf * sx - sg * cf * py_
+            ar = cf * sx - sg * sf * py_
+            bj = sg * qz
+            bi = sg * (sf * ox_ + sg * cf * qy)
             th, thd = self._th[k], self._thd[k]
-            kin.append((phid, th, thd, aj, ai, ar, bj, bi))
-            geo.append((sg, sp, cp, phi, gp, phid, sf, cf, cb, sb, gP, th, thd))
+            kin.append((phid, th, thd, aj, pz_, ar, bj, bi))
+            geo.append((sg, sp, cp, phi, gp, phid, sf, cf, cb, sb, gP, th, thd, st, ct))
         if self._aero_on:
-            self._loads = self._aero.evaluate(kin)
+            self._hot = self._aero.evaluate(kin)
+            self._raw = self._aero.last_raw
         else:
-            self._loads = [[0.0] * 25, [0.0] * 25]
+            self._hot = [[0.0] * 14, [0.0] * 14]
+            self._raw = (None, None)
+        self._loads_cache = None
         self._geo = geo
 
-    def _advance_wing(self, k, ld, geo, dt):
-        sg, sp, cp, phi, gp, phid, sf, cf, cb, sb, gP, th, thd = geo
+    @property
+    def _loads(self):
+        """Per-term section loads (42 per wing, aero.BladeElementModel.expand), built on demand."""
+        if self._loads_cache is None:
+            self._loads_cache = [self._aero.expand(self._raw[0]), self._aero.expand(self._raw[1])]
+        return self._loads_cache
+
+    def _solve_wing(self, k):
+        """Joint accelerations of wing k at the current state and command (no integration)."""
+        ld, geo = self._hot[k], self._geo[k]
+        sg, sp, cp, phi, gp, phid, sf, cf, cb, sb, gP, th, thd, st, ct = geo
         h = self._h
-        st, ct = math.sin(th), math.cos(th)
         psid = self._psid[k]
         gpp = -h * sp
         Ip, K, hc = self._Ip, self._K, self._half_c
         m = self._m_w
-        # generalised aerodynamic forces: Q_phi = sum R_t, Q_theta = -sum M_le;
-        # the added-mass part proportional to phiddot goes into the mass matrix
-        Qphi0 = ld[2] + ld[7] + ld[12] + ld[17]
-        Qth0 = -(ld[4] + ld[9] + ld[14] + ld[19])
-        Qphi1 = ld[22]
-        Qth1 = -ld[24]
+        # generalised aerodynamic forces: Q_phi = sum R_t (+ spanwise lever), Q_theta = -sum M_le;
+        # the added-mass part proportional to phiddot goes into the mass matrix.
+        # section blocks of 7 (F_t, F_n, R_t, R_n, M_le, F_r, C_r): drag 0, lift 7, rot 14,
+        # add 21, add per unit phiddot 28, total of the first four 35
+        Qphi0 = ld[2] + st * ld[6]
+        Qth0 = -ld[4]
+        Qphi1 = ld[9]
+        Qth1 = -ld[11]
         # gravity on the wing (g in the stroke frame, basis e_r, e_phi, z)
         g_r = cf * gP[0] - sg * sf * gP[1]
         g_f = -sf * gP[0] - sg * cf * gP[1]
         g_z = gP[2]
         Qphi0 += m * (self._rbar * g_f + hc * st * g_r)
         Qth0 += m * hc * (st * g_z - ct * g_f)
+        # Lagrange equations of the wing on (phi, theta) mapped to (psi, theta) by phi = g(psi)
         Jphi = self._If0 + Ip * st * st - Qphi1
         Kc = K * ct
         Kc2 = Kc + Qth1
@@ -322,81 +389,151 @@ class Plant:
         at_stop = abs(th) >= self._thmax and thd * th >= 0.0
 
         if self._ideal:
-            psid_new = ideal_crank_rate(self.params.ideal_frequency_hz, self._cmd[k])
-            psidd = 0.0
             phidd = gpp * psid * psid
-            thdd = (b2 + Kc2 * gp * psidd) / Ip
+            thdd = thdd_free = b2 / Ip
             locked = at_stop and thdd * th > 0.0
             if locked:
                 thdd = 0.0
             tau_crank = Jphi * gp * phidd - gp * Kc * thdd + gp * hvel - gp * Qphi0
             self._motor_aux[k] = (math.nan, math.nan, tau_crank)
-            self._psid[k] = psid_new
-            self._psi[k] += psid_new * dt
-            thd_new = 0.0 if locked else thd + thdd * dt
-            self._integrate_pitch(k, th, thd_new, dt, None)
             self._acc[k] = (phidd, thdd)
-            self._locked[k] = locked
-            return
+            return (0.0, thdd, thdd_free, locked, False, 0.0, 0.0, 0.0)
 
         mot = self._motors[k]
         N = mot.gear
         om_m = N * psid
-        volts = mot.voltage(self._cmd[k])
-        tau_m = mot.torque(volts, om_m)
+        volts = self._volts[k]
+        if volts != volts:          # ESC deadband: windings open
+            cur = 0.0
+        else:
+            cur = (volts - mot.k_t * om_m) / mot.resistance
+        tau_m = mot.k_t * cur
+        self._motor_aux[k] = (volts, cur, tau_m)
         M11 = mot.inertia * N * N + Jphi * gp * gp
         M12 = -Kc * gp
         M21 = -Kc2 * gp
         b1 = N * tau_m + gp * (Qphi0 - hvel) - Jphi * gp * gpp * psid * psid
         stuck = self._stuck[k]
-        tau_f_dir = 1.0 if b1 >= 0.0 else -1.0
+        s = 1.0 if b1 >= 0.0 else -1.0
         if stuck:
-            # hold the crank: pitch moves alone; friction supplies what keeps psi still
-            thdd = b2 / Ip
+            # crank held: the pitch moves alone; stiction supplies what keeps psi still
+            thdd = thdd_free = b2 / Ip
             locked = at_stop and thdd * th > 0.0
             if locked:
                 thdd = 0.0
             hold = b1 - M12 * thdd
             if abs(hold) <= N * mot.tau_s:
-                psidd = 0.0
-                psid_new = 0.0
-            else:
-                stuck = False
-                tau_f_dir = 1.0 if hold > 0 else -1.0
-        if not stuck:
-            s = (1.0 if psid > 0 else -1.0) if psid != 0.0 else tau_f_dir
-            b1f = b1 - N * (mot.tau_c * s + mot.visc * om_m)
-            det = M11 * Ip - M12 * M21
-            psidd = (b1f * Ip - M12 * b2) / det
-            thdd = (M11 * b2 - M21 * b1f) / det
-            locked = at_stop and thdd * th > 0.0
-            if locked:
-                thdd = 0.0
-                psidd = b1f / M11
-            psid_new = psid + psidd * dt
-            if psid_new * s < 0.0:   # friction reversed the motion: stick
+                self._acc[k] = (gpp * psid * psid, thdd)
+                return (0.0, thdd, thdd_free, locked, True, 0.0, M11, M12)
+            s = 1.0 if hold > 0 else -1.0   # breakaway
+        if psid != 0.0:
+            s = 1.0 if psid > 0 else -1.0
+        b1f = b1 - N * (mot.tau_c * s + mot.visc * om_m)
+        det = M11 * Ip - M12 * M21
+        psidd = (b1f * Ip - M12 * b2) / det
+        thdd = thdd_free = (M11 * b2 - M21 * b1f) / det
+        locked = at_stop and thdd * th > 0.0
+        if locked:
+            thdd = 0.0
+            psidd = b1f / M11
+        self._acc[k] = (gp * psidd + gpp * psid * psid, thdd)
+        return (psidd, thdd, thdd_free, locked, False, s, M11, M12)
+
+    def _integrate_wing(self, k, sol, dt):
+        psidd, thdd, thdd_free, locked, stuck, s, M11, M12 = sol
+        hist = self._hist[k]
+        self._impact_frac[k] = -1.0
+        self._impulse[k] = None
+        if locked and not self._locked[k]:
+            hist[0] = hist[1] = None     # the crank acceleration jumps when the pitch locks
+        inc_psi = 0.0
+        if self._ideal:
+            psid_new = ideal_crank_rate(self.params.ideal_frequency_hz, self._cmd[k])
+            self._psid[k] = psid_new
+            self._psi[k] += psid_new * dt
+        elif stuck:
+            self._psid[k] = 0.0
+            hist[0] = None
+        else:
+            if self._stuck[k]:
+                hist[0] = None
+            # AB2 on the rate, trapezoid on the angle (2nd order, one evaluation per step)
+            psid = self._psid[k]
+            inc_psi = psidd if hist[0] is None else 1.5 * psidd - 0.5 * hist[0]
+            psid_new = psid + inc_psi * dt
+            hist[0] = psidd
+            if psid_new * s < 0.0:   # friction reversed the motion within the step: stick
                 psid_new = 0.0
                 stuck = True
+                hist[0] = None
+            self._psi[k] += 0.5 * (psid + psid_new) * dt
+            self._psid[k] = psid_new
         self._stuck[k] = stuck
-        self._psid[k] = psid_new
-        self._psi[k] += psid_new * dt
-        I_a = mot.current(volts, om_m)
-        self._motor_aux[k] = (volts, I_a, tau_m)
-        thd_new = 0.0 if locked else thd + thdd * dt
-        self._integrate_pitch(k, th, thd_new, dt, (M11, M12))
-        self._acc[k] = (gp * psidd + gpp * psid * psid, thdd)
         self._locked[k] = locked
+        self._integrate_pitch(k, self._th[k], self._thd[k], thdd, locked, dt,
+                              None if (self._ideal or stuck) else inc_psi, thdd_free)
 
-    def _integrate_pitch(self, k, th, thd_new, dt, m1):
-        th_new = th + thd_new * dt
+    def _integrate_pitch(self, k, th, thd, thdd, locked, dt, m1, thdd_free):
+        hist = self._hist[k]
+        if locked:
+            self._thd[k] = 0.0
+            hist[1] = None
+            self._thdd_free_prev[k] = thdd_free
+            return
+        a_p = self._thdd_free_prev[k]
+        self._thdd_free_prev[k] = None
+        if a_p is not None and a_p * thdd < 0.0:
+            # released during the previous step: thetaddot ramped from 0 at the
+            # interpolated crossing; start from the state after that elapsed time
+            e = thdd / (thdd - a_p) * dt
+            thd = 0.5 * thdd * e
+            th = th + thdd * e * e / 6.0
+            hist[1] = a_p                # AB2 continues the ramp through the free value
+        inc = thdd if hist[1] is None else 1.5 * thdd - 0.5 * hist[1]
+        thd_new = thd + inc * dt
+        hist[1] = thdd
+        th_new = th + 0.5 * (thd + thd_new) * dt
         lim = self._thmax
         if th_new > lim or th_new < -lim:
             th_new = lim if th_new > 0 else -lim
-            # inelastic stop: the pitch impulse also kicks the crank (conserve p_psi)
-            if m1 is not None and not self._stuck[k]:
-                M11, M12 = m1
-                self._psid[k] += M12 * thd_new / M11
+            # fraction of the step at which the stop was hit: th + thd t + inc t^2/2 = stop
+            a2, b_, c_ = 0.5 * inc * dt * dt, thd * dt, th - th_new
+            if abs(a2) > 1e-15:
+                sq = math.sqrt(max(0.0, b_ * b_ - 4 * a2 * c_))
+                roots = [x for x in ((-b_ + sq) / (2 * a2), (-b_ - sq) / (2 * a2)) if -1e-9 <= x <= 1 + 1e-9]
+                tau = min(roots) if roots else 1.0
+            else:
+                tau = -c_ / b_ if b_ != 0.0 else 1.0
+            tau = max(0.0, min(1.0, tau))
+            self._impact_frac[k] = tau
+            # inelastic stop: the pitch impulse also kicks the crank (conserve p_psi),
+            # with the pitch rate at the impact instant, for the rest of the step
+            if m1 is not None:
+                inc_psi = m1
+                # mass-matrix terms at the impact instant (g' changes fast near reversal)
+                psi_i = self._psi[k] - self._psid[k] * (1.0 - tau) * dt
+                gpi = self._h * math.cos(psi_i)
+                sl, cl = math.sin(th_new), math.cos(th_new)
+                Jphi = self._If0 + self._Ip * sl * sl + self._ma_S2 * cl * cl
+                M11 = self._motors[k].inertia * self._motors[k].gear ** 2 + Jphi * gpi * gpi
+                M12 = -self._K * cl * gpi
+                kick = M12 * (thd + inc * tau * dt) / M11
+                self._psid[k] += kick
+                self._psi[k] += kick * (1.0 - tau) * dt
+                hist[0] = None
+                if self._ma_S2:
+                    # the flap-rate jump changes the fluid impulse ma u_n n instantly:
+                    # an impulsive added-mass load -d(ma u_n n), reported for cycle means
+                    a = self._aero
+                    dphid = gpi * kick
+                    f = -a.ma * cl * dphid * a.S1
+                    gm = -a.ma * cl * dphid * a.S2
+                    self._impulse[k] = self._section_to_S(k, (f * cl, -f * sl, gm * cl, -gm * sl, 0.5 * a.c * f, 0.0, 0.0))
+                # the crank acceleration also jumps (pitch coupling gone); corrected for
+                # the rest of the step once the post-impact acceleration is known
+                self._pending[k] = (tau, inc_psi)
             thd_new = 0.0
+            hist[1] = None
         self._th[k] = th_new
         self._thd[k] = thd_new
 
@@ -416,104 +553,179 @@ class Plant:
         return (x, cb * y - sb * z, sb * y + cb * z)
 
     def _internal_momentum(self):
-        """Wings' linear and angular momentum relative to the body (base_link, about the CoM)."""
-        p_tot = [0.0, 0.0, 0.0]
-        h_tot = [0.0, 0.0, 0.0]
-        m, rb, hc, K, Ip = self._m_w, self._rbar, self._half_c, self._K, self._Ip
-        mR2 = m * self._R2
-        for k in (0, 1):
-            sg, sf, cf, cb, sb = self._wing_frames(k)
-            phid = self._h * math.cos(self._psi[k]) * self._psid[k]
-            th, thd = self._th[k], self._thd[k]
-            st, ct = math.sin(th), math.cos(th)
-            pv = (m * hc * st * phid, m * (rb * phid - hc * ct * thd), m * hc * st * thd)
-            Hf = (K * ct * phid - Ip * thd, -K * st * thd - Ip * st * ct * phid,
-                  mR2 * phid - K * ct * thd + Ip * st * st * phid)
-            Hb = (-sg * Hf[0], -sg * Hf[1], -sg * Hf[2])   # basis handedness
-            pB = _unit_to_body(self._basis_to_S(pv, sg, sf, cf, cb, sb), sg)
-            HB = _unit_to_body(self._basis_to_S(Hb, sg, sf, cf, cb, sb), sg)
-            oc = _cross(self._o[k], pB)
-            for i in range(3):
-                p_tot[i] += pB[i]
-                h_tot[i] += HB[i] + oc[i]
-        if not (self._free and self.params.wing_inertia_coupling):
+        """Wings' linear and angular momentum relative to the body (base_link, about the CoM).
+
+        Flapping and pitching only (tilt-rate terms neglected); zero unless the
+        free body couples to the wing inertia."""
+        if not self._couple:
             return (0.0, 0.0, 0.0), (0.0, 0.0, 0.0)
-        return tuple(p_tot), tuple(h_tot)
+        m, rb, hc, K, Ip, mR2, h = self._m_w, self._rbar, self._half_c, self._K, self._Ip, self._mR2, self._h
+        px = py = pz = hx = hy = hz = 0.0
+        for k in (0, 1):
+            sg = _SIDE[k]
+            sp, cp, phi, sf, cf, cb, sb, st, ct = self._trig[k]
+            phid = h * cp * self._psid[k]
+            thd = self._thd[k]
+            # basis (e_r, e_phi, z) components; H flips with the basis handedness
+            pr, pf, pz_ = m * hc * st * phid, m * (rb * phid - hc * ct * thd), m * hc * st * thd
+            Hr = -sg * (K * ct * phid - Ip * thd)
+            Hf = -sg * (-K * st * thd - Ip * st * ct * phid)
+            Hz = -sg * (mR2 * phid - K * ct * thd + Ip * st * st * phid)
+            # basis -> P -> S -> body
+            x, y = pr * cf - pf * sf, -sg * (pr * sf + pf * cf)
+            pBx, pBy, pBz = -sg * (cb * y - sb * pz_), sg * x, sb * y + cb * pz_
+            x, y = Hr * cf - Hf * sf, -sg * (Hr * sf + Hf * cf)
+            HBx, HBy, HBz = -sg * (cb * y - sb * Hz), sg * x, sb * y + cb * Hz
+            oy, oz = self._o[k][1], self._o[k][2]
+            px += pBx
+            py += pBy
+            pz += pBz
+            hx += HBx + oy * pBz - oz * pBy
+            hy += HBy + oz * pBx
+            hz += HBz - oy * pBx
+        return (px, py, pz), (hx, hy, hz)
+
+    def _body_wrench(self):
+        """Aerodynamic force and torque about the CoM on the body, base_link (inlined _section_to_S)."""
+        Fx = Fy = Fz = Tx = Ty = Tz = 0.0
+        for k in (0, 1):
+            ld, g = self._hot[k], self._geo[k]
+            a = self._acc[k][0]
+            sg, sf, cf, cb, sb, st, ct = g[0], g[6], g[7], g[8], g[9], g[13], g[14]
+            Ft, Fn = ld[0] + ld[7] * a, ld[1] + ld[8] * a
+            Rt, Rn = ld[2] + ld[9] * a, ld[3] + ld[10] * a
+            Mle, Fr, Cr = ld[4] + ld[11] * a, ld[5] + ld[12] * a, ld[6] + ld[13] * a
+            x, y = Fr * cf - Ft * sf, -sg * (Fr * sf + Ft * cf)
+            fx, fy, fz = -sg * (cb * y - sb * Fn), sg * x, sb * y + cb * Fn
+            v0, v1, v2 = -sg * Mle, sg * (Rn + ct * Cr), -sg * (Rt + st * Cr)
+            x, y = v0 * cf - v1 * sf, -sg * (v0 * sf + v1 * cf)
+            _, oy, oz = self._o[k]
+            Fx += fx
+            Fy += fy
+            Fz += fz
+            Tx += -sg * (cb * y - sb * v2) + oy * fz - oz * fy
+            Ty += sg * x + oz * fx
+            Tz += sb * y + cb * v2 - oy * fx
+        return Fx, Fy, Fz, Tx, Ty, Tz
 
     def _section_to_S(self, k, ld5):
         """Section loads (F_t, F_n, R_t, R_n, M_le) -> (force, torque about unit origin) in S.
 
         Uses the geometry at which the loads were evaluated."""
         g = self._geo[k]
-        sg, sf, cf, cb, sb = g[0], g[6], g[7], g[8], g[9]
-        Ft, Fn, Rt, Rn, Mle = ld5
-        # F = F_t e_phi + F_n z;  M = -sg R_t z + sg R_n e_phi - sg M_le e_r
-        F = self._basis_to_S((0.0, Ft, Fn), sg, sf, cf, cb, sb)
-        M = self._basis_to_S((-sg * Mle, sg * Rn, -sg * Rt), sg, sf, cf, cb, sb)
+        sg, sf, cf, cb, sb, st, ct = g[0], g[6], g[7], g[8], g[9], g[13], g[14]
+        Ft, Fn, Rt, Rn, Mle, Fr, Cr = ld5
+        # F = F_r e_r + F_t e_phi + F_n z
+        # M = -sg R_t z + sg R_n e_phi - sg M_le e_r + sg C_r (cos th e_phi - sin th z)
+        F = self._basis_to_S((Fr, Ft, Fn), sg, sf, cf, cb, sb)
+        M = self._basis_to_S((-sg * Mle, sg * (Rn + ct * Cr), -sg * (Rt + st * Cr)), sg, sf, cf, cb, sb)
         return F, M
 
     def _aero_wrench_S(self, k):
-        ld = self._loads[k]
-        phidd = self._acc[k][0]
-        tot = [ld[i] + ld[5 + i] + ld[10 + i] + ld[15 + i] + ld[20 + i] * phidd for i in range(5)]
+        ld = self._hot[k]
+        a = self._acc[k][0]
+        tot = tuple(ld[i] + ld[7 + i] * a for i in range(7))
         return self._section_to_S(k, tot)
 
     def _advance_body(self, dt):
+        """Momentum-form step: P, L (about the CoM, world) get the external wrench;
+        velocity and rate follow from them minus the wings' internal momentum."""
         M = self._mass
-        F_B = [0.0, 0.0, 0.0]
-        T_B = [0.0, 0.0, 0.0]
-        for k in (0, 1):
-            sg = _SIDE[k]
-            FS, MS = self._aero_wrench_S(k)
-            Fb, Mb = _unit_to_body(FS, sg), _unit_to_body(MS, sg)
-            oc = _cross(self._o[k], Fb)
-            for i in range(3):
-                F_B[i] += Fb[i]
-                T_B[i] += Mb[i] + oc[i]
+        fx, fy, fz, tx, ty, tz = self._body_wrench()
         R = self._R
-        Fw = _mv(R, F_B)
-        Tw = _mv(R, T_B)
-        P0, v0 = self._P, self._v
-        P = (P0[0] + Fw[0] * dt, P0[1] + Fw[1] * dt, P0[2] + (Fw[2] - M * self._g) * dt)
-        vxP = _cross(v0, P0)
-        L = tuple(self._L[i] + (Tw[i] - vxP[i]) * dt for i in range(3))
-        x = tuple(self._x[i] + v0[i] * dt for i in range(3))
-        p_rel, h_rel = self._internal_momentum()
-        I = self._I
-        Lb = _mtv(R, L)
-        w = tuple((Lb[i] - h_rel[i]) / I[i] for i in range(3))
-        # attitude: q <- q * exp(w dt / 2)
-        wn = math.sqrt(w[0] * w[0] + w[1] * w[1] + w[2] * w[2])
+        (r00, r01, r02), (r10, r11, r12), (r20, r21, r22) = R
+        Fw0 = r00 * fx + r01 * fy + r02 * fz
+        Fw1 = r10 * fx + r11 * fy + r12 * fz
+        Fw2 = r20 * fx + r21 * fy + r22 * fz - M * self._g
+        Tw0 = r00 * tx + r01 * ty + r02 * tz
+        Tw1 = r10 * tx + r11 * ty + r12 * tz
+        Tw2 = r20 * tx + r21 * ty + r22 * tz
+        (P0, P1, P2), (v0, v1, v2) = self._P, self._v
+        L0, L1, L2 = self._L
+        # dL/dt about the moving CoM = T - v x P (exactly cancels in L + x x P)
+        L0 += (Tw0 - (v1 * P2 - v2 * P1)) * dt
+        L1 += (Tw1 - (v2 * P0 - v0 * P2)) * dt
+        L2 += (Tw2 - (v0 * P1 - v1 * P0)) * dt
+        P = (P0 + Fw0 * dt, P1 + Fw1 * dt, P2 + Fw2 * dt)
+        x0, x1, x2 = self._x
+        x = (x0 + v0 * dt, x1 + v1 * dt, x2 + v2 * dt)
+        (px, py, pz), (hx, hy, hz) = self._internal_momentum()
+        Ix, Iy, Iz = self._I
+        # predictor rate with the old attitude, then q <- q exp(w dt/2)
+        wx = (r00 * L0 + r10 * L1 + r20 * L2 - hx) / Ix
+        wy = (r01 * L0 + r11 * L1 + r21 * L2 - hy) / Iy
+        wz = (r02 * L0 + r12 * L1 + r22 * L2 - hz) / Iz
+        wn = math.sqrt(wx * wx + wy * wy + wz * wz)
         a = 0.5 * wn * dt
         if wn > 1e-12:
-            s = math.sin(a) / wn
-            dq = (math.cos(a), w[0] * s, w[1] * s, w[2] * s)
+            sa = math.sin(a) / wn
+            d0, d1, d2, d3 = math.cos(a), wx * sa, wy * sa, wz * sa
         else:
-            dq = (1.0, 0.5 * w[0] * dt, 0.5 * w[1] * dt, 0.5 * w[2] * dt)
-        q0 = self._q
-        q = (q0[0] * dq[0] - q0[1] * dq[1] - q0[2] * dq[2] - q0[3] * dq[3],
-             q0[0] * dq[1] + q0[1] * dq[0] + q0[2] * dq[3] - q0[3] * dq[2],
-             q0[0] * dq[2] - q0[1] * dq[3] + q0[2] * dq[0] + q0[3] * dq[1],
-             q0[0] * dq[3] + q0[1] * dq[2] - q0[2] * dq[1] + q0[3] * dq[0])
-        n = math.sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3])
-        q = (q[0] / n, q[1] / n, q[2] / n, q[3] / n)
+            d0, d1, d2, d3 = 1.0, 0.5 * wx * dt, 0.5 * wy * dt, 0.5 * wz * dt
+        q0, q1, q2, q3 = self._q
+        n0 = q0 * d0 - q1 * d1 - q2 * d2 - q3 * d3
+        n1 = q0 * d1 + q1 * d0 + q2 * d3 - q3 * d2
+        n2 = q0 * d2 - q1 * d3 + q2 * d0 + q3 * d1
+        n3 = q0 * d3 + q1 * d2 - q2 * d1 + q3 * d0
+        n = 1.0 / math.sqrt(n0 * n0 + n1 * n1 + n2 * n2 + n3 * n3)
+        q = (n0 * n, n1 * n, n2 * n, n3 * n)
         R = _quat_to_rot(q)
-        Lb = _mtv(R, L)
-        w = tuple((Lb[i] - h_rel[i]) / I[i] for i in range(3))
-        Rp = _mv(R, p_rel)
-        v = tuple((P[i] - Rp[i]) / M for i in range(3))
-        if self.params.body.ground_enabled and x[2] <= 0.0 and v[2] <= 0.0:
+        (r00, r01, r02), (r10, r11, r12), (r20, r21, r22) = R
+        # rate and velocity consistent with the new attitude
+        w = ((r00 * L0 + r10 * L1 + r20 * L2 - hx) / Ix,
+             (r01 * L0 + r11 * L1 + r21 * L2 - hy) / Iy,
+             (r02 * L0 + r12 * L1 + r22 * L2 - hz) / Iz)
+        v = ((P[0] - (r00 * px + r01 * py + r02 * pz)) / M,
+             (P[1] - (r10 * px + r11 * py + r12 * pz)) / M,
+             (P[2] - (r20 * px + r21 * py + r22 * pz)) / M)
+        L = (L0, L1, L2)
+        if self._ground and x[2] <= 0.0 and v[2] <= 0.0:
             # resting on the ground: inelastic, no sliding, no rotation
             x = (x[0], x[1], 0.0)
             v = (0.0, 0.0, 0.0)
-            P = Rp
+            P = _mv(R, (px, py, pz))
             w = (0.0, 0.0, 0.0)
-            L = _mv(R, h_rel)
-        a_w = tuple((v[i] - v0[i]) / dt for i in range(3))
-        self._f_imu = _mtv(R, (a_w[0], a_w[1], a_w[2] + self._g))
+            L = _mv(R, (hx, hy, hz))
+        self._v_prev = self._v
         self._q, self._R, self._x, self._v, self._w, self._P, self._L = q, R, x, v, w, P, L
 
     # ------------------------------------------------------------------ outputs
+    @property
+    def impact_fraction(self):
+        """Per wing: fraction of the last step at which the pitch hit its stop, or -1.
+
+        The wrench jumps there (the pitch rate drops to zero); study.py uses it
+        to integrate cycle means exactly across the jump."""
+        return tuple(self._impact_frac)
+
+    @property
+    def impact_impulse(self):
+        """Per wing: impulsive aerodynamic load (N s, N m s; [F, T] in S) of an impact in the
+        last step, or None.  The crank kick at a pitch-stop impact changes the flap rate
+        instantly, hence the fluid impulse; cycle means must include it (study.py does)."""
+        return tuple(None if x is None else x[0] + x[1] for x in self._impulse)
+
+    @property
+    def crank_rad(self):
+        return tuple(self._psi)
+
+    def term_wrenches(self):
+        """(5, 2, 6) array: [total, drag, lift, rotational, added_mass] x (left, right) x
+        [F_x, F_y, F_z, T_x, T_y, T_z] in frame S (N, N m), at the current state."""
+        out = np.empty((5, 2, 6))
+        for k in (0, 1):
+            ld = self._loads[k]
+            a = self._acc[k][0]
+            for j in range(4):
+                sec = ld[7 * j:7 * j + 7]
+                if j == 3:
+                    sec = [sec[i] + ld[28 + i] * a for i in range(7)]
+                F, M = self._section_to_S(k, sec)
+                out[j + 1, k, :3] = F
+                out[j + 1, k, 3:] = M
+        out[0] = out[1:].sum(axis=0)
+        return out
+
     def unit_wrench(self):
         """Aerodynamic wrench of the last step, (2, 6) [F_x, F_y, F_z, T_x, T_y, T_z] in frame S."""
         out = np.empty((2, 6))
@@ -545,75 +757,149 @@ class Plant:
         return (self._basis_to_S(tuple(m * x for x in a), sg, sf, cf, cb, sb),
                 self._basis_to_S(Hd, sg, sf, cf, cb, sb))
 
-    def output(self) -> PlantOutput:
-        """Build the named output snapshot (costs ~100 us: call it at publish rate)."""
-        h = self._h
-        phi = np.array([self._phi0[k] + h * math.sin(self._psi[k]) for k in (0, 1)])
-        phid = np.array([h * math.cos(self._psi[k]) * self._psid[k] for k in (0, 1)])
-        beta = np.array(self._beta)
-        wrench = self.unit_wrench()
-        terms_F, terms_T, terms_W = {}, {}, {}
-        for j, name in enumerate(TERMS):
-            F = np.empty((2, 3))
-            T = np.empty((2, 3))
-            Wf = np.empty((2, 2))
-            for k in (0, 1):
-                ld = self._loads[k]
-                sec = ld[5 * j:5 * j + 5]
-                if name == 'added_mass':
-                    sec = [sec[i] + ld[20 + i] * self._acc[k][0] for i in range(5)]
-                f, t = self._section_to_S(k, sec)
-                F[k], T[k] = f, t
-                st, ct = math.sin(self._th[k]), math.cos(self._th[k])
-                # wing frame: X_W = chord (-st, -ct), Z_W = normal (ct, -st) in (t, n)
-                Wf[k] = (-st * sec[0] - ct * sec[1], ct * sec[0] - st * sec[1])
-            terms_F[name], terms_T[name], terms_W[name] = F, T, Wf
-        body_F = np.empty((2, 3))
-        body_T = np.empty((2, 3))
-        lc_F = np.empty((2, 3))
-        lc_T = np.empty((2, 3))
-        for k in (0, 1):
+    def _flap_torque(self, k):
+        """Aerodynamic generalised force on phi (N m), positive driving +phi."""
+        ld = self._hot[k]
+        st = self._geo[k][13]
+        return ld[2] + st * ld[6] + (ld[9] + st * ld[13]) * self._acc[k][0]
+
+    def output(self, detail: bool = True) -> PlantOutput:
+        """Named snapshot of the current state.
+
+        ``detail=False`` skips the per-term breakdown and the load-cell wrench
+        (those fields are None) and costs about a third; the ROS node uses it
+        for its streams.
+        """
+        h, psi, psid = self._h, self._psi, self._psid
+        sp0, sp1 = math.sin(psi[0]), math.sin(psi[1])
+        cp0, cp1 = math.cos(psi[0]), math.cos(psi[1])
+        F0, M0 = self._aero_wrench_S(0)
+        F1, M1 = self._aero_wrench_S(1)
+        bf, bt = [], []
+        for k, F, M in ((0, F0, M0), (1, F1, M1)):
             sg = _SIDE[k]
-            Fb = _unit_to_body(wrench[k, :3], sg)
-            Tb = _unit_to_body(wrench[k, 3:], sg)
-            body_F[k] = Fb
-            body_T[k] = np.add(Tb, _cross(self._o[k], Fb))
-            ma, Hd = self._inertial_S(k)
-            lc_F[k] = wrench[k, :3] - np.array(ma)
-            lc_T[k] = wrench[k, 3:] - np.array(Hd)
-        volts = np.array([a[0] for a in self._motor_aux])
-        rng = self._rng
+            Fb = _unit_to_body(F, sg)
+            oc = _cross(self._o[k], Fb)
+            Tb = _unit_to_body(M, sg)
+            bf += Fb
+            bt += (Tb[0] + oc[0], Tb[1] + oc[1], Tb[2] + oc[2])
+        (vl, il, tl), (vr, ir, tr) = self._motor_aux
+        v, vp, idt, R = self._v, self._v_prev, 1.0 / self.dt_s, self._R
+        f_imu = _mtv(R, ((v[0] - vp[0]) * idt, (v[1] - vp[1]) * idt, (v[2] - vp[2]) * idt + self._g))
+        q, x, P, L = self._q, self._x, self._P, self._L
+        Lo = _cross(x, P)
+        N0, N1 = self._motors[0].gear, self._motors[1].gear
+        # one array, fields are views into it (building ~30 small arrays costs more than the physics);
+        # layout: 0 phi, 2 phidot, 4 beta, 6 betadot, 8 theta, 10 thetadot, 12 psi, 14 psidot, 16 motor
+        # speed, 18 V, 20 I, 22 tau, 24 F_S, 30 T_S, 36 F_B, 42 T_B, 48 flap torque, 50 x, 53 q, 57 v,
+        # 60 v_B, 63 w, 66 f_imu, 69 w_imu, 72 P, 75 L
+        A = np.array([self._phi0[0] + h * sp0, self._phi0[1] + h * sp1, h * cp0 * psid[0], h * cp1 * psid[1],
+                      self._beta[0], self._beta[1], self._betad[0], self._betad[1],
+                      self._th[0], self._th[1], self._thd[0], self._thd[1], psi[0], psi[1], psid[0], psid[1],
+                      N0 * psid[0], N1 * psid[1], vl if vl == vl else 0.0, vr if vr == vr else 0.0,
+                      il if il == il else 0.0, ir if ir == ir else 0.0, tl, tr,
+                      *F0, *F1, *M0, *M1, *bf, *bt,
+                      self._flap_torque(0), self._flap_torque(1),
+                      *x, q[1], q[2], q[3], q[0], *v, *_mtv(R, v), *self._w, *f_imu, *self._w,
+                      *P, L[0] + Lo[0], L[1] + Lo[1], L[2] + Lo[2]])
+        A.setflags(write=False)   # the fields share this buffer: read-only views
+        phi, beta = A[0:2], A[4:6]
         pa = self.params
+        rng = self._rng
         noise = pa.joint_noise_rad
-        fm = phi + (rng.normal(0.0, noise, 2) if noise > 0 else 0.0)
-        tm = beta + (rng.normal(0.0, noise, 2) if noise > 0 else 0.0)
-        f_imu = np.array(self._f_imu)
+        fm = phi + rng.normal(0.0, noise, 2) if noise > 0 else phi.copy()
+        tm = beta + rng.normal(0.0, noise, 2) if noise > 0 else beta.copy()
+        f_i = A[66:69]
         if pa.imu_accel_noise_mps2 > 0:
-            f_imu = f_imu + rng.normal(0.0, pa.imu_accel_noise_mps2, 3)
-        w_imu = np.array(self._w)
+            f_i = f_i + rng.normal(0.0, pa.imu_accel_noise_mps2, 3)
+        w_i = A[69:72]
         if pa.imu_gyro_noise_rad_s > 0:
-            w_imu = w_imu + rng.normal(0.0, pa.imu_gyro_noise_rad_s, 3)
-        q = self._q
-        gear = np.array([m.gear for m in self._motors])
+            w_i = w_i + rng.normal(0.0, pa.imu_gyro_noise_rad_s, 3)
+        terms_F = terms_T = terms_W = lc_F = lc_T = None
+        if detail:
+            tw = self.term_wrenches()
+            terms_F = {name: tw[j + 1, :, :3] for j, name in enumerate(TERMS)}
+            terms_T = {name: tw[j + 1, :, 3:] for j, name in enumerate(TERMS)}
+            terms_W = {}
+            st = np.sin(A[8:10])[:, None]
+            ct = np.cos(A[8:10])[:, None]
+            for j, name in enumerate(TERMS):
+                # wing frame: X_W = chord (-st, -ct), Z_W = normal (ct, -st) in (t, n)
+                sec = np.array([self._loads[k][7 * j:7 * j + 2] for k in (0, 1)])
+                if name == 'added_mass':
+                    sec = sec + np.array([[self._loads[k][28] * self._acc[k][0], self._loads[k][29] * self._acc[k][0]]
+                                          for k in (0, 1)])
+                terms_W[name] = np.concatenate([-st * sec[:, :1] - ct * sec[:, 1:], ct * sec[:, :1] - st * sec[:, 1:]], axis=1)
+            inert = [self._inertial_S(k) for k in (0, 1)]
+            lc_F = A[24:30].reshape(2, 3) - np.array([i[0] for i in inert])
+            lc_T = A[30:36].reshape(2, 3) - np.array([i[1] for i in inert])
         return PlantOutput(
-            time_s=self.time_s, flap_rad=phi, flap_rate_rad_s=phid, flap_measured_rad=fm,
-            tilt_rad=beta, tilt_rate_rad_s=np.array(self._betad), tilt_measured_rad=tm,
-            pitch_rad=np.array(self._th), pitch_rate_rad_s=np.array(self._thd),
-            crank_rad=np.array(self._psi), crank_rate_rad_s=np.array(self._psid),
-            motor_speed_rad_s=gear * np.array(self._psid), motor_voltage_v=np.nan_to_num(volts),
-            motor_current_a=np.nan_to_num(np.array([a[1] for a in self._motor_aux])),
-            motor_torque_nm=np.array([a[2] for a in self._motor_aux]),
+            time_s=self.time_s, flap_rad=phi, flap_rate_rad_s=A[2:4], flap_measured_rad=fm,
+            tilt_rad=beta, tilt_rate_rad_s=A[6:8], tilt_measured_rad=tm,
+            pitch_rad=A[8:10], pitch_rate_rad_s=A[10:12], crank_rad=A[12:14], crank_rate_rad_s=A[14:16],
+            motor_speed_rad_s=A[16:18], motor_voltage_v=A[18:20], motor_current_a=A[20:22], motor_torque_nm=A[22:24],
             transmission_stuck=np.array(self._stuck), pitch_at_stop=np.array(self._locked),
-            aero_force_unit_n=wrench[:, :3].copy(), aero_torque_unit_nm=wrench[:, 3:].copy(),
-            aero_force_body_n=body_F, aero_torque_body_nm=body_T,
+            aero_force_unit_n=A[24:30].reshape(2, 3), aero_torque_unit_nm=A[30:36].reshape(2, 3),
+            aero_force_body_n=A[36:42].reshape(2, 3), aero_torque_body_nm=A[42:48].reshape(2, 3),
             loadcell_force_unit_n=lc_F, loadcell_torque_unit_nm=lc_T,
             term_force_unit_n=terms_F, term_torque_unit_nm=terms_T, term_force_wing_n=terms_W,
-            flap_axis_aero_torque_nm=np.array([sum(self._loads[k][2 + 5 * j] for j in range(4))
-                                               + self._loads[k][22] * self._acc[k][0] for k in (0, 1)]),
-            position_m=np.array(self._x), orientation_xyzw=np.array([q[1], q[2], q[3], q[0]]),
-            velocity_world_mps=np.array(self._v), velocity_body_mps=np.array(_mtv(self._R, self._v)),
-            angular_velocity_body_rad_s=np.array(self._w),
-            imu_specific_force_mps2=f_imu, imu_angular_velocity_rad_s=w_imu,
-            linear_momentum_world_ns=np.array(self._P),
-            angular_momentum_world_nms=np.add(self._L, np.cross(self._x, self._P)),
+            flap_axis_aero_torque_nm=A[48:50],
+            position_m=A[50:53], orientation_xyzw=A[53:57], velocity_world_mps=A[57:60], velocity_body_mps=A[60:63],
+            angular_velocity_body_rad_s=A[63:66], imu_specific_force_mps2=f_i, imu_angular_velocity_rad_s=w_i,
+            linear_momentum_world_ns=A[72:75], angular_momentum_world_nms=A[75:78],
         )
+
+
+def body_inertia_estimate(params: SimParams = None, unit_mass_kg: float = 0.0055,
+                          box_m=(0.020, 0.030, 0.040), n_samples: int = 720):
+    """Documented estimate of the principal inertia about the CoM (base_link axes), kg m^2.
+
+    Mass budget (Table I: 30 g total): two propulsion units (motor 3.1 g plus
+    gear train, yoke and frame, ~5.5 g each) as point masses at their centres
+    of rotation (0, +-D_y, D_z); two wings (uniform plates, params.wing) with
+    their inertia averaged over the harmonic stroke at the pitch stops
+    (theta = +-theta_max, untilted); the rest (battery, avionics, structure)
+    as a uniform box ``box_m`` (x, y, z) centred on the z axis where it puts
+    the total centre of mass at the origin.  Returns (Ixx, Iyy, Izz) and a
+    dict of the parts.
+    """
+    p = params if params is not None else SimParams()
+    w, b = p.wing, p.body
+    M = b.mass_kg
+    m_rest = M - 2 * unit_mass_kg - 2 * w.mass_kg
+    if m_rest <= 0:
+        raise ValueError('mass budget negative')
+    # wing mass points (plate sampled on a grid) over the stroke, left wing in base_link
+    r = w.root_offset_m + (np.arange(8) + 0.5) / 8 * w.span_m
+    s = (np.arange(6) + 0.5) / 6 * w.chord_m
+    R, S = np.meshgrid(r, s, indexing='ij')
+    dm = w.mass_kg / R.size
+    psi = np.linspace(0, 2 * np.pi, n_samples, endpoint=False)
+    phi = 0.5 * p.mechanism.amplitude_rad * np.sin(psi)
+    th = np.where(np.cos(psi) >= 0, 1.0, -1.0) * w.pitch_limit_rad
+    pts = []
+    for f, t in zip(phi, th):
+        # LE direction (sin phi, cos phi, 0); e_phi (cos phi, -sin phi, 0); chord -cos t z - sin t e_phi
+        er = np.array([np.sin(f), np.cos(f), 0.0])
+        ef = np.array([np.cos(f), -np.sin(f), 0.0])
+        ch = -np.cos(t) * np.array([0.0, 0.0, 1.0]) - np.sin(t) * ef
+        pts.append(R[..., None] * er + S[..., None] * ch)
+    pts = np.array(pts).reshape(-1, 3) + np.array([0.0, b.d_y_m, b.d_z_m])
+    mirror = pts * np.array([1.0, -1.0, 1.0])
+    wing_pts = np.concatenate([pts, mirror])
+    wdm = 2 * w.mass_kg / len(wing_pts)
+    wing_cg_z = wing_pts[:, 2].mean()
+    # CoM at the origin: box height from the z balance
+    z_box = -(2 * unit_mass_kg * b.d_z_m + 2 * w.mass_kg * wing_cg_z) / m_rest
+    a, bb, c = box_m
+
+    def point_I(pts_, m_):
+        x, y, z = pts_[:, 0], pts_[:, 1], pts_[:, 2]
+        return m_ * np.array([(y * y + z * z).sum(), (x * x + z * z).sum(), (x * x + y * y).sum()])
+
+    I_units = point_I(np.array([[0.0, b.d_y_m, b.d_z_m], [0.0, -b.d_y_m, b.d_z_m]]), unit_mass_kg)
+    I_wings = point_I(wing_pts, wdm)
+    I_box = m_rest * np.array([(bb * bb + c * c) / 12 + z_box ** 2, (a * a + c * c) / 12 + z_box ** 2, (a * a + bb * bb) / 12])
+    I = I_units + I_wings + I_box
+    return tuple(float(x) for x in I), {'units': I_units, 'wings': I_wings, 'rest': I_box,
+                                        'rest_mass_kg': m_rest, 'rest_z_m': z_box, 'wing_mean_cg_z_m': wing_cg_z}

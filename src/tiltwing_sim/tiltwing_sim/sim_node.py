@@ -38,10 +38,10 @@ NODE_PARAMS = [
     ParamSpec('joint_state_rate_hz', 500.0, 'publish rate of wings/joint_states (simulated time), Hz',
               1.0, 10000.0, dynamic=False),
     ParamSpec('imu_rate_hz', 250.0, 'publish rate of imu/data, Hz', 1.0, 10000.0, dynamic=False),
-    ParamSpec('wrench_rate_hz', 500.0, 'publish rate of sim/wing_wrench/{left,right}, Hz',
+    ParamSpec('wrench_rate_hz', 250.0, 'publish rate of sim/wing_wrench/{left,right}, Hz',
               1.0, 10000.0, dynamic=False),
     ParamSpec('odom_rate_hz', 100.0, 'publish rate of sim/odom, Hz', 1.0, 10000.0, dynamic=False),
-    ParamSpec('clock_rate_hz', 1000.0, 'publish rate of /clock, Hz (bounds the timer resolution of '
+    ParamSpec('clock_rate_hz', 500.0, 'publish rate of /clock, Hz (bounds the timer resolution of '
               'nodes on use_sim_time)', 1.0, 10000.0, dynamic=False),
     ParamSpec('command_timeout_s', 0.5, 'stop the motors when no motor command arrived for this long '
               '(simulated time), s', 0.01, 60.0),
@@ -172,7 +172,7 @@ class SimNode(Node):
             self.pub_clock.publish(ClockMsg(clock=stamp))
         if not due:
             return
-        out = self.plant.output()  # ~100 us: built only when a stream is due
+        out = self.plant.output(detail=False)  # only what the streams carry; built when one is due
         if 'joint_state_rate_hz' in due:
             self._publish_joint_states(out, stamp)
         if 'wrench_rate_hz' in due:
