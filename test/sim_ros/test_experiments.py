@@ -69,3 +69,17 @@ def test_reports_are_written(tmp_path):
     figs = ex.plot(rows, tmp_path)
     assert [p.name for p in figs] == ['throttle_series.png', 'tilt_series.png']
     assert all(p.stat().st_size > 10_000 for p in figs)
+
+
+@pytest.mark.parametrize('argv, needle', [
+    (['--tilt-deg', '200'], '--tilt-deg = 200 is out of range; allowed [-90, 90]'),
+    (['--tilt-deg', 'nan'], '--tilt-deg = nan is out of range'),
+    (['--throttle', '1.5', '--motor', 'dc'], '--throttle = 1.5 is out of range; allowed [-1, 1]'),
+    (['--frequency-hz', '-3'], 'ideal_frequency_hz'),
+    (['--pitch-limit-deg', '120'], 'pitch_limit_rad'),
+])
+def test_aero_study_refuses_bad_flags_naming_them(argv, needle):
+    from tiltwing_sim import aero_study
+    with pytest.raises(SystemExit) as e:
+        aero_study.main(argv)
+    assert needle in str(e.value)

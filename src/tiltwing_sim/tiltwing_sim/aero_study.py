@@ -241,6 +241,11 @@ def main(argv=None):
     a = build_parser().parse_args(argv)
     if a.motor == 'dc' and '--frequency-hz' in (argv if argv is not None else sys.argv[1:]):
         raise SystemExit('--frequency-hz applies to --motor ideal; the dc motor frequency follows from --throttle')
+    for flag, value, lo, hi in (('--tilt-deg', a.tilt_deg, -90.0, 90.0),
+                                ('--throttle', a.throttle, -1.0, 1.0),
+                                ('--settle', a.settle, 0, 1000), ('--cycles', a.cycles, 1, 1000)):
+        if not (lo <= value <= hi):  # also refuses NaN
+            raise SystemExit(f'aero_study: {flag} = {value:g} is out of range; allowed [{lo:g}, {hi:g}]')
     try:
         p = _params(a)
     except ValueError as e:
