@@ -16,7 +16,6 @@ setpoints sent to the servos, which give no position feedback.
 """
 
 import math
-import signal
 import threading
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
@@ -248,7 +247,7 @@ class ActuatorOutputNode(Node):
             dt = now - self._prev_tilts[0]
             js.velocity = [(out.tilts[i] - self._prev_tilts[1][i]) / dt for i in range(2)]
         self._prev_tilts = (now, out.tilts)
-        self._safe_publish(self.pub_js, js)
+        self.pub_js.publish(js)
 
     def _diagnostics(self):
         if self._chip_ok:
@@ -290,21 +289,10 @@ class ActuatorOutputNode(Node):
         arr = DiagnosticArray()
         arr.header.stamp = self.get_clock().now().to_msg()
         arr.status = [st]
-        self._safe_publish(self.pub_diag, arr)
-
-    def _safe_publish(self, pub, msg):
-        """Publish unless the context is already shut down (SIGINT arrives mid-callback)."""
-        if not self.context.ok():
-            return
-        try:
-            pub.publish(msg)
-        except Exception:  # noqa: BLE001 - RCLError once the context went away
-            if self.context.ok():
-                raise
+        self.pub_diag.publish(arr)
 
     def close(self):
         """Motors to neutral before the process goes (the PCA9685 keeps its last pulses)."""
-        signal.signal(signal.SIGINT, signal.SIG_IGN)  # a second SIGINT must not cut the teardown
         if self.core is None:
             return
         try:

@@ -20,7 +20,6 @@ trajectory and fault injection, so the node runs for real without hardware.
 import math
 import os
 import re
-import signal
 import threading
 import time
 
@@ -402,22 +401,9 @@ class WingAngleSensorNode(Node):
         arr = DiagnosticArray()
         arr.header.stamp = self.get_clock().now().to_msg()
         arr.status = [st]
-        self._safe_publish(self.pub_diag, arr)
-
-    def _safe_publish(self, pub, msg):
-        """Publish unless the context is already shut down (SIGINT arrives mid-callback)."""
-        if not self.context.ok():
-            return
-        try:
-            pub.publish(msg)
-        except Exception:  # noqa: BLE001 - RCLError once the context went away
-            if self.context.ok():
-                raise
+        self.pub_diag.publish(arr)
 
     def close(self):
-        # run_node calls this while tearing down after the first SIGINT: a second one
-        # (process supervisors often send it) must not interrupt the teardown.
-        signal.signal(signal.SIGINT, signal.SIG_IGN)
         self._running = False
         if self._thread.is_alive():
             self._thread.join(timeout=2.0)
