@@ -50,7 +50,7 @@
   ros__parameters:
     control_rate_hz: 100.0
     wrench_timeout_s: 0.3
-    default_thrust_n: 0.0
+    default_thrust_n: 0.294   # the robot's weight (30 g): HOVER without a wrench stream holds hover thrust
     feedback_timeout_s: 0.1
     wing_stopped_rate_rad_s: 0.5
     sync_status_timeout_s: 0.5

@@ -41,7 +41,8 @@ NODE_PARAMS = [
     ParamSpec('control_rate_hz', 100.0, 'mixer / command rate, Hz', 1.0, 2000.0, dynamic=False),
     ParamSpec('wrench_timeout_s', 0.3, 'a wrench demand older than this is replaced by the default demand, s',
               0.001, 60.0),
-    ParamSpec('default_thrust_n', 0.0, 'thrust demand (N) without a fresh wrench command (moments 0)', 0.0, 5.0),
+    ParamSpec('default_thrust_n', 0.294, 'thrust demand (N) without a fresh wrench command (moments 0); '
+              'default: the weight of the 30 g robot', 0.0, 5.0),
     ParamSpec('feedback_timeout_s', 0.1, 'wing angles older than this: no feedback (guards), s', 0.001, 10.0),
     ParamSpec('wing_stopped_rate_rad_s', 0.5, 'a wing slower than this counts as stopped, rad/s', 0.0, 100.0),
     ParamSpec('sync_status_timeout_s', 0.5, 'a wing_sync status older than this counts as not locked, s',

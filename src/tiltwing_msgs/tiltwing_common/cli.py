@@ -52,6 +52,20 @@ def to_dict(msg):
     return msg
 
 
+def _echo_qos(node, a, qos, QoSProfile):
+    """Match the publishers' reliability and durability, as ros2 topic echo does."""
+    import rclpy
+    deadline = time.monotonic() + 2.0
+    infos = []
+    while not infos and time.monotonic() < deadline:
+        infos = node.get_publishers_info_by_topic(node.resolve_topic_name(a.topic))
+        rclpy.spin_once(node, timeout_sec=0.05)
+    if not infos:
+        return qos.COMMAND if a.reliable else qos.SENSOR
+    p = infos[0].qos_profile
+    return QoSProfile(depth=10, reliability=p.reliability, durability=p.durability)
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     sub = ap.add_subparsers(dest='verb', required=True)
@@ -59,11 +73,11 @@ def main(argv=None) -> int:
     p.add_argument('topic')
     p.add_argument('type')
     p.add_argument('values', nargs='?', default='{}')
-    e = sub.add_parser('echo', help='print messages (sensor-data QoS unless --reliable)')
+    e = sub.add_parser('echo', help="print messages (QoS matched to the publishers')")
     e.add_argument('topic')
     e.add_argument('type')
     e.add_argument('--count', type=int, default=0, help='stop after this many (0 = forever)')
-    e.add_argument('--reliable', action='store_true')
+    e.add_argument('--reliable', action='store_true', help='reliable QoS if no publisher is seen yet')
     c = sub.add_parser('call', help='call a service once')
     c.add_argument('service')
     c.add_argument('type')
@@ -71,7 +85,9 @@ def main(argv=None) -> int:
     a = ap.parse_args(argv)
 
     import rclpy
+    from rclpy.executors import ExternalShutdownException
     from rclpy.node import Node
+    from rclpy.qos import QoSProfile
     from . import qos
     rclpy.init()
     node = Node('tiltwing_cli')
@@ -91,7 +107,7 @@ def main(argv=None) -> int:
             def cb(m):
                 print(yaml.safe_dump(to_dict(m), sort_keys=False).rstrip() + '\n---', flush=True)
                 seen[0] += 1
-            node.create_subscription(cls, a.topic, cb, qos.COMMAND if a.reliable else qos.SENSOR)
+            node.create_subscription(cls, a.topic, cb, _echo_qos(node, a, qos, QoSProfile))
             while rclpy.ok() and (a.count == 0 or seen[0] < a.count):
                 rclpy.spin_once(node, timeout_sec=0.1)
         else:
@@ -102,7 +118,7 @@ def main(argv=None) -> int:
             fut = cli.call_async(fill(cls.Request(), yaml.safe_load(a.values)))
             rclpy.spin_until_future_complete(node, fut, timeout_sec=10.0)
             print(yaml.safe_dump(to_dict(fut.result()), sort_keys=False).rstrip())
-    except KeyboardInterrupt:
+    except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
         node.destroy_node()

@@ -1,0 +1,465 @@
+#!/usr/bin/env python3
+"""Validation figures of the control stack on the simulated rig (docs/control.md, "Validation figures").
+
+    cd /work/main && source scripts/setup.sh && python bench/report_control.py
+
+A report script, not a test: it asserts nothing, it measures, prints every plotted series
+as numbers and writes PNGs to docs/img/control/. It reuses the code the tests run
+(test/control/sim_harness.py, test_mixers_rig.py, test_dihedral.py, test_pll_sim.py) and the
+simulated plant (tiltwing_sim: Plant in 'rig' mode, study.run_rig) -- nothing is re-derived
+here except the sweeps and the plotting.
+
+1. Control moments (paper Fig. "controlmoments"): the sim's cycle-averaged unit wrenches
+   (frame S, study.run_rig, DC drive with friction) summed with the paper's Eqs. 12-14
+   (mixers.body_wrench) with D_y = 20 mm, D_z = 30 mm, in the paper's conventions and body
+   frame B (x forward, y right, z down):
+     roll  vs thrust differential (u_L - u_R), one unit at 100 %, -50..+50 %;
+     pitch vs symmetric tilt about the right unit's +X_S (both units), -90..+90 deg, 90 %;
+     yaw   vs differential tilt (right unit about its +X_S by theta, left by -theta), 90 %.
+   With the paper's end points (+-11.3, +-10.1, +39.2/-39.8 N mm) and a straight-line R^2.
+2. Mixer check in hover: demanded vs produced moment per axis, produced = Eqs. 12-14 on the
+   rig wrenches at the mixer's commands (mixer fitted to the rig's throttle sweep, as in
+   test_mixers_rig.py), REP-103.
+3. Dihedral servo step responses (paper P + +-10 deg deadzone vs the improved default) on
+   the plant with its static and Coulomb transmission friction.
+4. PLL lock from several initial phase errors with mismatched motors.
+
+Runtime: well under a minute on the 2-core machine.
+"""
+from __future__ import annotations
+
+import math
+import os
+import sys
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT / 'test'))      # the tests' helpers (package `control`)
+
+import matplotlib  # noqa: E402
+
+matplotlib.use('Agg')
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+from control.sim_harness import MISMATCHED, make_plant, run_servo, run_sync  # noqa: E402,F401
+from control import test_dihedral as tdih  # noqa: E402
+from control import test_mixers_rig as tmix  # noqa: E402
+from control import test_pll_sim as tpll  # noqa: E402
+from tiltwing_control.dihedral import DihedralServo, DihedralServoConfig  # noqa: E402
+from tiltwing_control.mixers import (HOVER, Geometry, PolynomialUnitModel, body_wrench,  # noqa: E402
+                                     flapping_body_wrench)
+from tiltwing_control.pll import SyncConfig, WingSynchroniser  # noqa: E402
+from tiltwing_control.validation import wrap_pi  # noqa: E402
+from tiltwing_sim import study  # noqa: E402
+from tiltwing_sim.params import SimParams  # noqa: E402
+
+OUT = ROOT / 'docs' / 'img' / 'control'
+D = math.radians
+NMM = 1e3                         # N m -> N mm
+GEOM = Geometry(d_y_m=0.020, d_z_m=0.030)
+PAPER_END = {'roll': (-11.3, 11.3), 'pitch': (-10.1, 10.1), 'yaw': (-39.8, 39.2)}
+# Values the paper quotes in its text: pitch +-4 N mm at +-30 deg symmetric tilt; yaw +23 / -20.7
+# N mm for a "delta in tilt angle of +-60 deg", i.e. +-30 deg per unit (its Table III uses
+# delta-beta = 2 theta: 30 deg there reproduces its +-13.7 N mm with D_y = 55 mm).
+PAPER_TEXT = {'pitch': [(-30.0, -4.0), (30.0, 4.0)], 'yaw': [(-30.0, -20.7), (30.0, 23.0)]}
+
+
+def section(title):
+    print()
+    print('=' * 78)
+    print(title)
+    print('=' * 78)
+
+
+def r_squared(x, y):
+    fit = np.polyfit(x, y, 1)
+    res = y - np.polyval(fit, x)
+    return fit, 1.0 - np.sum(res ** 2) / np.sum((y - np.mean(y)) ** 2), np.max(np.abs(res))
+
+
+def savefig(fig, name):
+    OUT.mkdir(parents=True, exist_ok=True)
+    path = OUT / name
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    print(f'[wrote {path.relative_to(ROOT)}]')
+    return path
+
+
+# ============================================================================= 1. control moments
+def paper_moments(w):
+    """(roll, pitch, yaw) in the paper's body frame B (N mm) from the unit wrenches (2, 6), frame S."""
+    b = body_wrench(GEOM, w[0, :3], w[0, 3:], w[1, :3], w[1, 3:])
+    return NMM * b[3], -NMM * b[4], -NMM * b[5]      # REP-103 -> B: roll same, pitch/yaw negated
+
+
+def model_moments(u, tilt):
+    """The mixer's default (paper-calibrated) unit model, same conventions (dashed reference)."""
+    b = flapping_body_wrench(GEOM, PolynomialUnitModel(), [u[0], u[1], tilt[0], tilt[1]])
+    return NMM * b[3], -NMM * b[4], -NMM * b[5]
+
+
+def control_moments():
+    section('1. Control moments from the sim rig unit wrenches, Eqs. 12-14 (paper frame B, N mm)')
+    params = SimParams()                           # rig mode, DC drive with friction (defaults)
+    # --- roll: thrust differential d = u_L - u_R, the larger of the two at 100 %.
+    diffs = np.arange(-50, 51, 10)
+    cache = {}
+
+    def unit_at(u):                                # both units at throttle u (cycles of that wing)
+        key = round(u, 6)
+        if key not in cache:
+            cache[key] = study.run_rig(params, (u, u), 0.0)
+        return cache[key]
+
+    roll, roll_model, rows = [], [], []
+    for d in diffs:
+        ul, ur = (1.0, 1.0 - d / 100.0) if d >= 0 else (1.0 + d / 100.0, 1.0)
+        w = np.stack([unit_at(ul).mean_wrench[0], unit_at(ur).mean_wrench[1]])
+        r = paper_moments(w)[0]
+        roll.append(r)
+        roll_model.append(model_moments((ul, ur), (0.0, 0.0))[0])
+        rows.append((d, ul, ur, 1e3 * w[0, 2], 1e3 * w[1, 2], 1e3 * w[0, 4], 1e3 * w[1, 4], r))
+    print('\nroll vs thrust differential (left unit S-wrench at u_L, right unit at u_R, zero tilt)')
+    print(f'{"diff %":>7} {"u_L":>5} {"u_R":>5} {"Fz_L mN":>8} {"Fz_R mN":>8} {"Ty_L Nmm":>9} {"Ty_R Nmm":>9} {"roll Nmm":>9}')
+    for d, ul, ur, fzl, fzr, tyl, tyr, r in rows:
+        print(f'{d:7.0f} {ul:5.2f} {ur:5.2f} {fzl:8.1f} {fzr:8.1f} {tyl:9.2f} {tyr:9.2f} {r:9.2f}')
+    print('throttle -> frequency (Hz): ' + ', '.join(f'{k:.1f}: {v.frequency_hz[0]:.2f}' for k, v in sorted(cache.items())))
+
+    # --- pitch and yaw at 90 % throttle. Paper angle theta (right unit about its +X_S);
+    # contract tilt (+ = thrust toward +x): right unit beta_R = -theta; left unit beta_L = -theta
+    # (symmetric) or +theta (differential).
+    thetas = np.arange(-90, 91, 15)
+    pitch, yaw, pitch_model, yaw_model, prow, yrow = [], [], [], [], [], []
+    for th in thetas:
+        ts = (D(-th), D(-th))
+        rs = study.run_rig(params, 0.9, ts)
+        p = paper_moments(rs.mean_wrench)[1]
+        pitch.append(p)
+        pitch_model.append(model_moments((0.9, 0.9), ts)[1])
+        prow.append((th, 1e3 * rs.mean_wrench[0, 1], 1e3 * rs.mean_wrench[0, 3], 1e3 * rs.mean_wrench[1, 1],
+                     1e3 * rs.mean_wrench[1, 3], p))
+        td = (D(th), D(-th))
+        ry = study.run_rig(params, 0.9, td)
+        y = paper_moments(ry.mean_wrench)[2]
+        yaw.append(y)
+        yaw_model.append(model_moments((0.9, 0.9), td)[2])
+        yrow.append((th, 1e3 * ry.mean_wrench[0, 1], 1e3 * ry.mean_wrench[0, 5], 1e3 * ry.mean_wrench[1, 1],
+                     1e3 * ry.mean_wrench[1, 5], y))
+    print('\npitch vs symmetric tilt theta (both units about the right unit\'s +X_S; contract beta_L = beta_R = -theta), 90 %')
+    print(f'{"theta":>6} {"Fy_L mN":>8} {"Tx_L Nmm":>9} {"Fy_R mN":>8} {"Tx_R Nmm":>9} {"pitch Nmm":>10}')
+    for r in prow:
+        print(f'{r[0]:6.0f} {r[1]:8.1f} {r[2]:9.2f} {r[3]:8.1f} {r[4]:9.2f} {r[5]:10.2f}')
+    print('\nyaw vs differential tilt theta (right unit about its +X_S by theta, left by -theta; beta_L = theta, beta_R = -theta), 90 %')
+    print(f'{"theta":>6} {"Fy_L mN":>8} {"Tz_L Nmm":>9} {"Fy_R mN":>8} {"Tz_R Nmm":>9} {"yaw Nmm":>9}')
+    for r in yrow:
+        print(f'{r[0]:6.0f} {r[1]:8.1f} {r[2]:9.2f} {r[3]:8.1f} {r[4]:9.2f} {r[5]:9.2f}')
+
+    curves = {'roll': (diffs, np.array(roll), np.array(roll_model)),
+              'pitch': (thetas, np.array(pitch), np.array(pitch_model)),
+              'yaw': (thetas, np.array(yaw), np.array(yaw_model))}
+    print('\nsummary (sim rig vs paper Fig. controlmoments)')
+    print(f'{"axis":>6} {"range":>18} {"sim ends Nmm":>16} {"paper ends Nmm":>16} {"model ends":>14} '
+          f'{"slope":>14} {"R^2":>7} {"max dev":>8} {"monotonic":>9}')
+    summary = {}
+    units = {'roll': 'Nmm/%', 'pitch': 'Nmm/deg', 'yaw': 'Nmm/deg'}
+    for ax, (x, y, ym) in curves.items():
+        fit, r2, dev = r_squared(x, y)
+        mono = bool(np.all(np.diff(y) > 0))
+        summary[ax] = dict(fit=fit, r2=r2, dev=dev, mono=mono)
+        rng = '-50..+50 %' if ax == 'roll' else '-90..+90 deg'
+        pe = PAPER_END[ax]
+        print(f'{ax:>6} {rng:>18} {y[0]:+7.1f}/{y[-1]:+7.1f} {pe[0]:+7.1f}/{pe[1]:+7.1f} {ym[0]:+6.1f}/{ym[-1]:+6.1f} '
+              f'{fit[0]:7.4f} {units[ax]:>6} {r2:7.4f} {100 * dev / np.ptp(y):7.1f}% {str(mono):>9}')
+    i30 = {t: k for k, t in enumerate(thetas)}
+    print(f'at +-30 deg: pitch {pitch[i30[-30]]:+.1f}/{pitch[i30[30]]:+.1f} N mm (paper text +-4); '
+          f'yaw {yaw[i30[-30]]:+.1f}/{yaw[i30[30]]:+.1f} N mm (paper text -20.7/+23 for a delta of +-60 deg)')
+    print('(max dev: largest deviation from the straight-line fit, in % of the curve\'s range)')
+
+    fig, axs = plt.subplots(1, 3, figsize=(15, 4.6))
+    labels = {'roll': ('thrust differential $u_L-u_R$ [%] (one unit at 100 %)', 'roll moment $(T_x)_B$ [N mm]',
+                       'Roll: differential throttle'),
+              'pitch': ('symmetric tilt $\\beta$ about right unit $+X_S$ [deg] (90 % throttle)',
+                        'pitch moment $(T_y)_B$ [N mm]', 'Pitch: symmetric tilt'),
+              'yaw': ('differential tilt $\\beta$ (right $+\\beta$, left $-\\beta$) [deg] (90 % throttle)',
+                      'yaw moment $(T_z)_B$ [N mm]', 'Yaw: differential tilt')}
+    for a, (ax, (x, y, ym)) in zip(axs, curves.items()):
+        s = summary[ax]
+        a.plot(x, y, 'o-', color='C0', label=f'sim rig, Eqs. 12-14 (R$^2$ = {s["r2"]:.4f})')
+        a.plot(x, np.polyval(s['fit'], x), ':', color='C0', lw=1, label='straight-line fit')
+        a.plot(x, ym, '--', color='0.5', lw=1, label='mixer default model (paper-calibrated)')
+        pe = PAPER_END[ax]
+        a.plot([x[0], x[-1]], pe, 's', color='C3', ms=9, label='paper end points')
+        for xx, yy in zip([x[0], x[-1]], pe):
+            a.annotate(f'{yy:+.1f}', (xx, yy), textcoords='offset points', xytext=(8 if xx < 0 else -38, -4),
+                       color='C3')
+        if ax in PAPER_TEXT:
+            px, py = zip(*PAPER_TEXT[ax])
+            a.plot(px, py, 'D', mfc='none', color='C3', ms=7, label='paper, values quoted in text')
+        a.axhline(0, color='k', lw=0.5)
+        a.axvline(0, color='k', lw=0.5)
+        a.set_xlabel(labels[ax][0])
+        a.set_ylabel(labels[ax][1])
+        a.set_title(labels[ax][2])
+        a.grid(alpha=0.3)
+        a.legend(fontsize=8, loc='upper left')
+    fig.suptitle('Control moments, sim rig unit wrenches + paper Eqs. 12-14 ($D_y$ = 20 mm, $D_z$ = 30 mm), '
+                 'paper body frame B (x fwd, y right, z down)', fontsize=11)
+    fig.tight_layout()
+    savefig(fig, 'control_moments.png')
+    return curves, summary
+
+
+# ============================================================================= 2. mixer check
+MIXER_RANGES_NMM = {1: 10.0, 2: 8.0, 3: 24.0}       # demand sweep half-ranges per axis (REP-103)
+
+
+def mixer_check():
+    section('2. Mixer check, hover: demanded vs produced moment (REP-103, N mm), thrust demand '
+            f'{tmix.THRUST:.2f} N')
+    fit_fn = getattr(tmix.fitted_mixer, '__wrapped__', tmix.fitted_mixer)   # the pytest fixture's function
+    m = fit_fn()
+    unit = m.config.unit
+    print(f'mixer unit model fitted to the rig throttle sweep: T(u) = {unit.thrust_coeffs_n[1]:.4f} u + '
+          f'{unit.thrust_coeffs_n[2]:.4f} u^2 N, lift centre {1e3 * unit.lift_centre_m:.1f} mm, '
+          f'F_x/T = {unit.spanwise_force_per_thrust:.3f}')
+    base_alloc, base = tmix.rig_moment(m, [tmix.THRUST, 0.0, 0.0, 0.0])
+    print(f'trim: motors {base_alloc.motor[0]:.3f}/{base_alloc.motor[1]:.3f}, rig body moment at zero demand '
+          f'{NMM * base[3]:+.2f}/{NMM * base[4]:+.2f}/{NMM * base[5]:+.2f} N mm (subtracted), rig F_z '
+          f'{base[2]:.3f} N')
+    names = {1: 'roll', 2: 'pitch', 3: 'yaw'}
+    results = {}
+    for axis in (1, 2, 3):
+        lim = MIXER_RANGES_NMM[axis]
+        dem = np.linspace(-lim, lim, 9)
+        rows = []
+        for v in dem:
+            d = [tmix.THRUST, 0.0, 0.0, 0.0]
+            d[axis] = v / NMM
+            a, body = tmix.rig_moment(m, d)
+            prod = NMM * (body[3:] - base[3:])
+            rows.append((v, NMM * a.achieved[axis], prod[axis - 1], prod[[k - 1 for k in (1, 2, 3) if k != axis]],
+                         a.motor, np.degrees(a.tilt_rad), NMM * a.unallocated[axis], body[2]))
+        results[axis] = rows
+        print(f'\n{names[axis]}: demand, mixer model (achieved), produced on rig, off-axis produced, commands')
+        others = [names[k] for k in (1, 2, 3) if k != axis]
+        print(f'{"demand":>7} {"model":>7} {"rig":>7} {"rig/dem":>7} {others[0]:>7} {others[1]:>7} '
+              f'{"u_L":>6} {"u_R":>6} {"b_L deg":>8} {"b_R deg":>8} {"unalloc":>8} {"rig Fz N":>8}')
+        for v, ach, prod, off, mot, tilt, un, fz in rows:
+            ratio = prod / v if abs(v) > 1e-9 else float('nan')
+            print(f'{v:7.2f} {ach:7.2f} {prod:7.2f} {ratio:7.3f} {off[0]:7.2f} {off[1]:7.2f} {mot[0]:6.3f} {mot[1]:6.3f} '
+                  f'{tilt[0]:8.2f} {tilt[1]:8.2f} {un:8.2f} {fz:8.3f}')
+        x = np.array([r[0] for r in rows])
+        y = np.array([r[2] for r in rows])
+        fit, r2, dev = r_squared(x, y)
+        print(f'  produced = {fit[0]:.3f} x demand {fit[1]:+.3f} N mm, R^2 {r2:.4f}, monotonic {bool(np.all(np.diff(y) > 0))}')
+
+    fig, axs = plt.subplots(1, 3, figsize=(15, 4.6))
+    for a, axis in zip(axs, (1, 2, 3)):
+        rows = results[axis]
+        x = np.array([r[0] for r in rows])
+        a.plot(x, x, '-', color='0.6', lw=1, label='ideal (produced = demanded)')
+        a.plot(x, [r[1] for r in rows], '--', color='C2', label='mixer model (achieved)')
+        a.plot(x, [r[2] for r in rows], 'o-', color='C0', label=f'produced on sim rig ({names[axis]})')
+        others = [k for k in (1, 2, 3) if k != axis]
+        for j, k in enumerate(others):
+            a.plot(x, [r[3][j] for r in rows], 'x:', color=f'C{3 + j}', label=f'off-axis: {names[k]}')
+        a.set_xlabel(f'demanded {names[axis]} moment [N mm] (REP-103)')
+        a.set_ylabel('produced moment [N mm]')
+        a.set_title(f'Hover mixer: {names[axis]} ({["", "differential throttle", "symmetric tilt", "differential tilt"][axis]})')
+        a.grid(alpha=0.3)
+        a.legend(fontsize=8, loc='upper left')
+    fig.suptitle(f'Mixer check in hover (thrust demand {tmix.THRUST:.2f} N): Eqs. 12-14 on the sim rig wrenches '
+                 'at the mixer\'s commands, minus the zero-demand moment', fontsize=11)
+    fig.tight_layout()
+    savefig(fig, 'mixer_check.png')
+    return results
+
+
+# ============================================================================= 3. dihedral servo
+# phi setpoints of the left wing (deg), right wing mirrored; steps: +15 +1 +2 -20 -3 +50 -30 -1
+# -40 +2 +3 +50 -25 +1: small (1-3 deg) and large (15-50 deg).
+SERVO_STEPS = [0, 15, 16, 18, -2, -5, 45, 15, 14, -26, -24, -21, 29, 4, 5]
+SERVO_HOLD_S = 1.2
+
+
+def servo_steps():
+    section('3. Dihedral servo step responses (sim plant: static + Coulomb friction, tilt 40 deg, '
+            'phi noise 0.2 deg)')
+    steps, hold = SERVO_STEPS, SERVO_HOLD_S
+    logs, finals, motions = {}, {}, {}
+    for variant in ('paper', 'improved'):
+        plant = make_plant({'joint_noise_rad': D(0.2)})
+        servos = [DihedralServo(DihedralServoConfig(variant=variant)) for _ in range(2)]
+        logs[variant] = run_servo(plant, servos, tdih.steps_fn(steps, hold), hold * len(steps), tdih.GLIDE_TILT)
+        finals[variant], motions[variant] = tdih.settle_errors(logs[variant], steps, hold)
+    sizes = np.abs(np.diff(steps))
+    print('\nfinal error (setpoint - phi) at the end of each 1.2 s hold, deg; motion = peak-to-peak phi over the '
+          'last 0.3 s')
+    print(f'{"#":>2} {"from":>5} {"to":>5} {"step":>5} | {"paper L":>8} {"paper R":>8} {"motion":>6} | '
+          f'{"impr. L":>8} {"impr. R":>8} {"motion":>6}')
+    for k in range(len(sizes)):
+        fp, fi = finals['paper'][k], finals['improved'][k]
+        print(f'{k + 1:2d} {steps[k]:5.0f} {steps[k + 1]:5.0f} {sizes[k]:5.0f} | {fp[0]:8.2f} {fp[1]:8.2f} '
+              f'{np.max(motions["paper"][k]):6.2f} | {fi[0]:8.2f} {fi[1]:8.2f} {np.max(motions["improved"][k]):6.2f}')
+    small, large = sizes <= 3, sizes >= 15
+    print('\nsummary |final error| (deg), both wings')
+    print(f'{"":>10} {"steps":>12} {"mean":>6} {"median":>6} {"max":>6} {"<=5 deg":>9} {"<=2 deg":>9} {"max motion":>10}')
+    summ = {}
+    for variant in ('paper', 'improved'):
+        e = np.abs(finals[variant])
+        mo = motions[variant]
+        for label, sel in (('all', np.ones_like(sizes, bool)), ('1-3 deg', small), ('15-50 deg', large)):
+            ev = e[sel].ravel()
+            summ[(variant, label)] = ev
+            print(f'{variant:>10} {label:>12} {np.mean(ev):6.2f} {np.median(ev):6.2f} {np.max(ev):6.2f} '
+                  f'{np.sum(ev <= 5.0):3d}/{ev.size:<3d}   {np.sum(ev <= 2.0):3d}/{ev.size:<3d}   '
+                  f'{np.max(mo[sel]):8.3f}')
+
+    # trace as numbers (every 0.1 s)
+    a_p, a_i = logs['paper'].arrays(), logs['improved'].arrays()
+    t = a_p['t']
+    print('\ntrace (every 0.1 s): command and phi, deg')
+    print(f'{"t s":>5} {"cmd L":>6} {"paper L":>8} {"impr. L":>8} {"cmd R":>6} {"paper R":>8} {"impr. R":>8}')
+    for tt in np.arange(0.1, hold * len(steps) + 1e-9, 0.1):
+        i = min(np.searchsorted(t, tt), len(t) - 1)
+        sp = np.degrees(a_p['setpoint'][i])
+        pp, pi_ = np.degrees(a_p['phi'][i]), np.degrees(a_i['phi'][i])
+        print(f'{t[i]:5.2f} {sp[0]:6.1f} {pp[0]:8.2f} {pi_[0]:8.2f} {sp[1]:6.1f} {pp[1]:8.2f} {pi_[1]:8.2f}')
+
+    fig, axs = plt.subplots(2, 1, figsize=(14, 8), sharex=True)
+    for a, side, k in ((axs[0], 'left', 0), (axs[1], 'right', 1)):
+        sp = np.degrees(a_p['setpoint'][:, k])
+        a.plot(t, sp, '-', color='k', lw=1.2, label='command $\\phi^*$')
+        a.fill_between(t, sp - 10, sp + 10, color='C3', alpha=0.08, label='paper deadzone $\\pm$10°')
+        a.plot(t, np.degrees(a_p['phi'][:, k]), '-', color='C3', lw=1, label='paper P + deadzone')
+        a.plot(t, np.degrees(a_i['phi'][:, k]), '-', color='C0', lw=1, label='improved (default)')
+        for j in range(len(sizes)):
+            a.text((j + 1.5) * hold, a.get_ylim()[1] if False else max(steps) + 8, f'{sizes[j]:.0f}°',
+                   ha='center', fontsize=7, color='0.3')
+        a.set_ylabel(f'{side} wing flapping angle $\\phi$ [deg]')
+        a.set_ylim(-45, max(steps) + 14)
+        a.grid(alpha=0.3)
+        a.legend(fontsize=8, loc='lower right', ncol=2)
+    axs[0].set_title('Dihedral servo steps on the sim plant (static + Coulomb friction, tilt 40°); '
+                     'step sizes above each hold')
+    axs[1].set_xlabel('time [s]')
+    fig.tight_layout()
+    savefig(fig, 'servo_steps.png')
+
+    fig, a = plt.subplots(figsize=(9, 4.6))
+    jit = np.array([-0.2, 0.2])
+    for variant, c, mk in (('paper', 'C3', 's'), ('improved', 'C0', 'o')):
+        e = np.abs(finals[variant])
+        for w in (0, 1):
+            a.plot(sizes + jit[w] + (0.5 if variant == 'improved' else -0.5), e[:, w], mk, color=c, mfc='none' if w else c,
+                   label=f'{variant}, {"left" if w == 0 else "right"} wing')
+    a.axhline(5.0, color='C3', ls='--', lw=1, label='paper accuracy 5°')
+    a.axhline(2.0, color='C0', ls='--', lw=1, label='requirement for improved 2°')
+    a.axhline(10.0, color='C3', ls=':', lw=1, label='paper deadzone 10°')
+    a.set_xlabel('step size [deg]')
+    a.set_ylabel('|final error| after 1.2 s [deg]')
+    a.set_title('Dihedral servo: final error per step')
+    a.set_yscale('symlog', linthresh=1.0)
+    a.grid(alpha=0.3)
+    a.legend(fontsize=8, loc='upper right')
+    fig.tight_layout()
+    savefig(fig, 'servo_errors.png')
+    return finals, motions, summ
+
+
+# ============================================================================= 4. PLL lock
+PLL_STARTS_DEG = [-170, -120, -60, 30, 90, 150]
+PLL_RUN_S = 2.0
+
+
+def pll_lock():
+    section('4. PLL lock, mismatched motors (right: KV -4 %, friction +6 %, resistance +3 %), phi noise 0.5 deg, '
+            f'{tpll.RATE:.0f} Hz samples, throttle 0.8')
+    runs = []
+    for s in PLL_STARTS_DEG:
+        plant = make_plant(tpll.NOISY, crank_rad=(0.0, tpll.offset_for_start(D(s))))
+        log = run_sync(plant, PLL_RUN_S, lambda t: (0.8, 0.8), sync=WingSynchroniser(SyncConfig()),
+                       enable_at_s=tpll.ENABLE_S, sample_rate_hz=tpll.RATE)
+        a = log.arrays()
+        t = a['t']
+        after = t >= tpll.ENABLE_S
+        f_mean = float(np.mean(a['freq'][after & (a['freq'] > 0)]))
+        cyc = (t - tpll.ENABLE_S) * f_mean
+        i0 = np.searchsorted(t, tpll.ENABLE_S)
+        try:
+            n_lock, i_lock = tpll.cycles_to_lock(log, tpll.ENABLE_S)
+        except AssertionError:                       # lost again: report the first lock anyway
+            idx = np.flatnonzero(after & a['locked'])
+            i_lock = int(idx[0]) if idx.size else None
+            n_lock = cyc[i_lock] if idx.size else math.inf
+        err = np.degrees(a['true_error'])
+        if i_lock is not None:
+            post = np.arange(len(t)) >= i_lock
+            rms = float(np.sqrt(np.mean(err[post] ** 2)))
+            mx = float(np.max(np.abs(err[post])))
+            held = bool(np.all(a['locked'][i_lock:]))
+        else:
+            rms = mx = math.nan
+            held = False
+        runs.append(dict(target=s, start=err[i0], cyc=cyc, err=err, est=np.degrees(a['est_error']),
+                         locked=a['locked'], n_lock=n_lock, i_lock=i_lock, rms=rms, mx=mx, held=held, f=f_mean))
+    print(f'\n{"target":>7} {"start":>7} {"freq Hz":>8} {"cycles to lock":>15} {"RMS after lock":>15} '
+          f'{"max after lock":>15} {"held":>5}')
+    for r in runs:
+        print(f'{r["target"]:7.0f} {r["start"]:7.1f} {r["f"]:8.2f} {r["n_lock"]:15.2f} {r["rms"]:14.2f}° '
+              f'{r["mx"]:14.2f}° {str(r["held"]):>5}')
+    print('\ntrue phase error (deg) vs cycles since the synchroniser was enabled')
+    grid = np.arange(0.0, 12.01, 0.5)
+    print(f'{"cycles":>6} ' + ' '.join(f'{r["target"]:>7.0f}' for r in runs))
+    for g in grid:
+        vals = []
+        for r in runs:
+            i = np.searchsorted(r['cyc'], g)
+            vals.append(f'{r["err"][i]:7.1f}' if i < len(r['cyc']) else f'{"":>7}')
+        print(f'{g:6.1f} ' + ' '.join(vals))
+
+    fig, axs = plt.subplots(1, 2, figsize=(14, 4.8), gridspec_kw={'width_ratios': [1.3, 1]})
+    for k, r in enumerate(runs):
+        sel = r['cyc'] >= -1.0
+        c = f'C{k}'
+        for a in axs:
+            a.plot(r['cyc'][sel], r['err'][sel], '-', color=c, lw=1,
+                   label=f'start {r["start"]:+.0f}°: lock {r["n_lock"]:.1f} cyc' if a is axs[0] else None)
+            if r['i_lock'] is not None:
+                a.plot(r['cyc'][r['i_lock']], r['err'][r['i_lock']], 'o', color=c, ms=6)
+    axs[0].axvline(5.0, color='k', ls='--', lw=1, label='requirement: lock within 5 cycles')
+    axs[0].axvline(0.0, color='0.5', lw=0.8)
+    axs[0].set_ylim(-185, 185)
+    axs[0].set_yticks(range(-180, 181, 45))
+    axs[0].set_title('Wing-sync PLL lock (dots: lock flag set)')
+    axs[1].axhspan(-2, 2, color='C2', alpha=0.15, label='$\\pm$2°')
+    axs[1].set_ylim(-10, 10)
+    axs[1].set_xlim(0, None)
+    axs[1].set_title('zoom: steady phase error')
+    for a in axs:
+        a.set_xlabel('flapping cycles since the synchroniser was enabled [-]')
+        a.set_ylabel('true phase error $\\psi_L-\\psi_R$ [deg]')
+        a.grid(alpha=0.3)
+        a.legend(fontsize=8, loc='upper right')
+    fig.suptitle('Sim plant, mismatched motors (right: KV −4 %, friction +6 %, resistance +3 %), φ noise 0.5°, '
+                 f'{tpll.RATE:.0f} Hz, throttle 0.8', fontsize=11)
+    fig.tight_layout()
+    savefig(fig, 'pll_lock.png')
+    return runs
+
+
+def main():
+    t0 = time.time()
+    print(f'report_control: load average {os.getloadavg()[0]:.2f}; figures -> {OUT.relative_to(ROOT)}/')
+    control_moments()
+    mixer_check()
+    servo_steps()
+    pll_lock()
+    print(f'\ndone in {time.time() - t0:.0f} s')
+
+
+if __name__ == '__main__':
+    main()
