@@ -43,15 +43,14 @@ matplotlib.use('Agg')
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from control.sim_harness import MISMATCHED, make_plant, run_servo, run_sync  # noqa: E402,F401
+from control.sim_harness import make_plant, run_servo, run_sync  # noqa: E402
 from control import test_dihedral as tdih  # noqa: E402
 from control import test_mixers_rig as tmix  # noqa: E402
 from control import test_pll_sim as tpll  # noqa: E402
 from tiltwing_control.dihedral import DihedralServo, DihedralServoConfig  # noqa: E402
-from tiltwing_control.mixers import (HOVER, Geometry, PolynomialUnitModel, body_wrench,  # noqa: E402
+from tiltwing_control.mixers import (Geometry, PolynomialUnitModel, body_wrench,  # noqa: E402
                                      flapping_body_wrench)
 from tiltwing_control.pll import SyncConfig, WingSynchroniser  # noqa: E402
-from tiltwing_control.validation import wrap_pi  # noqa: E402
 from tiltwing_sim import study  # noqa: E402
 from tiltwing_sim.params import SimParams  # noqa: E402
 
@@ -161,7 +160,7 @@ def control_moments():
               'pitch': (thetas, np.array(pitch), np.array(pitch_model)),
               'yaw': (thetas, np.array(yaw), np.array(yaw_model))}
     print('\nsummary (sim rig vs paper Fig. controlmoments)')
-    print(f'{"axis":>6} {"range":>18} {"sim ends Nmm":>16} {"paper ends Nmm":>16} {"model ends":>14} '
+    print(f'{"axis":>6} {"range":>18} {"sim ends Nmm":>16} {"paper ends Nmm":>16} {"model ends":>16} '
           f'{"slope":>14} {"R^2":>7} {"max dev":>8} {"monotonic":>9}')
     summary = {}
     units = {'roll': 'Nmm/%', 'pitch': 'Nmm/deg', 'yaw': 'Nmm/deg'}
@@ -171,7 +170,7 @@ def control_moments():
         summary[ax] = dict(fit=fit, r2=r2, dev=dev, mono=mono)
         rng = '-50..+50 %' if ax == 'roll' else '-90..+90 deg'
         pe = PAPER_END[ax]
-        print(f'{ax:>6} {rng:>18} {y[0]:+7.1f}/{y[-1]:+7.1f} {pe[0]:+7.1f}/{pe[1]:+7.1f} {ym[0]:+6.1f}/{ym[-1]:+6.1f} '
+        print(f'{ax:>6} {rng:>18} {y[0]:+7.2f}/{y[-1]:+7.2f} {pe[0]:+7.1f}/{pe[1]:+7.1f} {ym[0]:+6.2f}/{ym[-1]:+6.2f} '
               f'{fit[0]:7.4f} {units[ax]:>6} {r2:7.4f} {100 * dev / np.ptp(y):7.1f}% {str(mono):>9}')
     i30 = {t: k for k, t in enumerate(thetas)}
     print(f'at +-30 deg: pitch {pitch[i30[-30]]:+.1f}/{pitch[i30[30]]:+.1f} N mm (paper text +-4); '
@@ -193,8 +192,8 @@ def control_moments():
         pe = PAPER_END[ax]
         a.plot([x[0], x[-1]], pe, 's', color='C3', ms=9, label='paper end points')
         for xx, yy in zip([x[0], x[-1]], pe):
-            a.annotate(f'{yy:+.1f}', (xx, yy), textcoords='offset points', xytext=(8 if xx < 0 else -38, -4),
-                       color='C3')
+            a.annotate(f'paper {yy:+.1f}', (xx, yy), textcoords='offset points',
+                       xytext=(10, 10) if xx < 0 else (-62, -20), color='C3', fontsize=9)
         if ax in PAPER_TEXT:
             px, py = zip(*PAPER_TEXT[ax])
             a.plot(px, py, 'D', mfc='none', color='C3', ms=7, label='paper, values quoted in text')
@@ -296,27 +295,39 @@ def servo_steps():
         logs[variant] = run_servo(plant, servos, tdih.steps_fn(steps, hold), hold * len(steps), tdih.GLIDE_TILT)
         finals[variant], motions[variant] = tdih.settle_errors(logs[variant], steps, hold)
     sizes = np.abs(np.diff(steps))
+    # Did the wing move at all during each hold? (|phi at the end - phi just before the step|)
+    moved = {}
+    for variant, log in logs.items():
+        a = log.arrays()
+        t, phi = a['t'], np.degrees(a['phi'])
+        i_start = np.searchsorted(t, np.arange(1, len(steps)) * hold) - 1
+        i_end = np.searchsorted(t, np.arange(2, len(steps) + 1) * hold - 0.002) - 1
+        moved[variant] = np.abs(phi[i_end] - phi[i_start]) > 0.5
     print('\nfinal error (setpoint - phi) at the end of each 1.2 s hold, deg; motion = peak-to-peak phi over the '
           'last 0.3 s')
+    print('(left wing; the right wing gets the mirrored command; "-" after a paper error: that wing did not move)')
     print(f'{"#":>2} {"from":>5} {"to":>5} {"step":>5} | {"paper L":>8} {"paper R":>8} {"motion":>6} | '
           f'{"impr. L":>8} {"impr. R":>8} {"motion":>6}')
     for k in range(len(sizes)):
         fp, fi = finals['paper'][k], finals['improved'][k]
-        print(f'{k + 1:2d} {steps[k]:5.0f} {steps[k + 1]:5.0f} {sizes[k]:5.0f} | {fp[0]:8.2f} {fp[1]:8.2f} '
+        mp = ['' if moved['paper'][k, w] else '-' for w in (0, 1)]
+        print(f'{k + 1:2d} {steps[k]:5.0f} {steps[k + 1]:5.0f} {sizes[k]:5.0f} | {fp[0]:7.2f}{mp[0]:1} {fp[1]:7.2f}{mp[1]:1} '
               f'{np.max(motions["paper"][k]):6.2f} | {fi[0]:8.2f} {fi[1]:8.2f} {np.max(motions["improved"][k]):6.2f}')
     small, large = sizes <= 3, sizes >= 15
     print('\nsummary |final error| (deg), both wings')
-    print(f'{"":>10} {"steps":>12} {"mean":>6} {"median":>6} {"max":>6} {"<=5 deg":>9} {"<=2 deg":>9} {"max motion":>10}')
+    print(f'{"":>10} {"steps":>12} {"mean":>6} {"median":>6} {"max":>6} {"<=5 deg":>9} {"<=2 deg":>9} {"max motion":>10} '
+          f'{"moved":>7}')
     summ = {}
     for variant in ('paper', 'improved'):
         e = np.abs(finals[variant])
         mo = motions[variant]
         for label, sel in (('all', np.ones_like(sizes, bool)), ('1-3 deg', small), ('15-50 deg', large)):
             ev = e[sel].ravel()
+            mv = moved[variant][sel].ravel()
             summ[(variant, label)] = ev
             print(f'{variant:>10} {label:>12} {np.mean(ev):6.2f} {np.median(ev):6.2f} {np.max(ev):6.2f} '
                   f'{np.sum(ev <= 5.0):3d}/{ev.size:<3d}   {np.sum(ev <= 2.0):3d}/{ev.size:<3d}   '
-                  f'{np.max(mo[sel]):8.3f}')
+                  f'{np.max(mo[sel]):8.3f}   {np.sum(mv):3d}/{mv.size:<3d}')
 
     # trace as numbers (every 0.1 s)
     a_p, a_i = logs['paper'].arrays(), logs['improved'].arrays()
@@ -336,11 +347,12 @@ def servo_steps():
         a.fill_between(t, sp - 10, sp + 10, color='C3', alpha=0.08, label='paper deadzone $\\pm$10°')
         a.plot(t, np.degrees(a_p['phi'][:, k]), '-', color='C3', lw=1, label='paper P + deadzone')
         a.plot(t, np.degrees(a_i['phi'][:, k]), '-', color='C0', lw=1, label='improved (default)')
+        allv = np.concatenate([sp, np.degrees(a_p['phi'][:, k]), np.degrees(a_i['phi'][:, k])])
+        top = np.max(allv) + 4
         for j in range(len(sizes)):
-            a.text((j + 1.5) * hold, a.get_ylim()[1] if False else max(steps) + 8, f'{sizes[j]:.0f}°',
-                   ha='center', fontsize=7, color='0.3')
+            a.text((j + 1.5) * hold, top, f'{sizes[j]:.0f}°', ha='center', fontsize=8, color='0.3')
         a.set_ylabel(f'{side} wing flapping angle $\\phi$ [deg]')
-        a.set_ylim(-45, max(steps) + 14)
+        a.set_ylim(np.min(allv) - 12, top + 6)
         a.grid(alpha=0.3)
         a.legend(fontsize=8, loc='lower right', ncol=2)
     axs[0].set_title('Dihedral servo steps on the sim plant (static + Coulomb friction, tilt 40°); '
@@ -349,22 +361,27 @@ def servo_steps():
     fig.tight_layout()
     savefig(fig, 'servo_steps.png')
 
-    fig, a = plt.subplots(figsize=(9, 4.6))
-    jit = np.array([-0.2, 0.2])
+    fig, a = plt.subplots(figsize=(11, 4.8))
+    jit = np.array([-0.25, 0.25])
     for variant, c, mk in (('paper', 'C3', 's'), ('improved', 'C0', 'o')):
         e = np.abs(finals[variant])
         for w in (0, 1):
-            a.plot(sizes + jit[w] + (0.5 if variant == 'improved' else -0.5), e[:, w], mk, color=c, mfc='none' if w else c,
+            xs = sizes + jit[w] + (0.6 if variant == 'improved' else -0.6)
+            a.plot(xs, e[:, w], mk, color=c, mfc='none' if w else c, ms=7,
                    label=f'{variant}, {"left" if w == 0 else "right"} wing')
-    a.axhline(5.0, color='C3', ls='--', lw=1, label='paper accuracy 5°')
-    a.axhline(2.0, color='C0', ls='--', lw=1, label='requirement for improved 2°')
+            if variant == 'paper':
+                still = ~moved[variant][:, w]
+                a.plot(xs[still], e[still, w], 'x', color='k', ms=9,
+                       label='paper: wing did not move (inside deadzone)' if w == 0 else None)
+    a.axhline(5.0, color='C3', ls='--', lw=1, label='paper\'s reported accuracy 5°')
+    a.axhline(2.0, color='C0', ls='--', lw=1, label='requirement for the improved servo 2°')
     a.axhline(10.0, color='C3', ls=':', lw=1, label='paper deadzone 10°')
-    a.set_xlabel('step size [deg]')
-    a.set_ylabel('|final error| after 1.2 s [deg]')
-    a.set_title('Dihedral servo: final error per step')
-    a.set_yscale('symlog', linthresh=1.0)
+    a.set_xlabel('step size [deg] (flapping-angle command)')
+    a.set_ylabel('|final error| after the 1.2 s hold [deg]')
+    a.set_title('Dihedral servo on the sim plant: final error per step (both wings)')
+    a.set_ylim(0, 10.8)
     a.grid(alpha=0.3)
-    a.legend(fontsize=8, loc='upper right')
+    a.legend(fontsize=8, loc='upper left', bbox_to_anchor=(1.01, 1.0))
     fig.tight_layout()
     savefig(fig, 'servo_errors.png')
     return finals, motions, summ
@@ -400,17 +417,23 @@ def pll_lock():
             post = np.arange(len(t)) >= i_lock
             rms = float(np.sqrt(np.mean(err[post] ** 2)))
             mx = float(np.max(np.abs(err[post])))
+            mx_late = float(np.max(np.abs(err[post & (cyc >= cyc[i_lock] + 1.0)])))
             held = bool(np.all(a['locked'][i_lock:]))
         else:
-            rms = mx = math.nan
+            rms = mx = mx_late = math.nan
             held = False
-        runs.append(dict(target=s, start=err[i0], cyc=cyc, err=err, est=np.degrees(a['est_error']),
-                         locked=a['locked'], n_lock=n_lock, i_lock=i_lock, rms=rms, mx=mx, held=held, f=f_mean))
+        steady = t >= t[-1] - 1.0
+        rms_steady = float(np.sqrt(np.mean(err[steady] ** 2)))
+        runs.append(dict(target=s, start=err[i0], cyc=cyc, err=err, locked=a['locked'], n_lock=n_lock,
+                         i_lock=i_lock, rms=rms, mx=mx, mx_late=mx_late, held=held, f=f_mean,
+                         rms_steady=rms_steady))
+    print('(start: true error when the synchroniser is enabled; RMS/max after lock: from the lock flag to the end; '
+          'max +1 cyc: from one cycle after the flag; steady RMS: last 1 s)')
     print(f'\n{"target":>7} {"start":>7} {"freq Hz":>8} {"cycles to lock":>15} {"RMS after lock":>15} '
-          f'{"max after lock":>15} {"held":>5}')
+          f'{"max after lock":>15} {"max +1 cyc":>11} {"steady RMS":>11} {"held":>5}')
     for r in runs:
         print(f'{r["target"]:7.0f} {r["start"]:7.1f} {r["f"]:8.2f} {r["n_lock"]:15.2f} {r["rms"]:14.2f}° '
-              f'{r["mx"]:14.2f}° {str(r["held"]):>5}')
+              f'{r["mx"]:14.2f}° {r["mx_late"]:10.2f}° {r["rms_steady"]:10.2f}° {str(r["held"]):>5}')
     print('\ntrue phase error (deg) vs cycles since the synchroniser was enabled')
     grid = np.arange(0.0, 12.01, 0.5)
     print(f'{"cycles":>6} ' + ' '.join(f'{r["target"]:>7.0f}' for r in runs))
