@@ -37,8 +37,10 @@ def test_message_definitions_match_the_doc():
             line = line.split('#')[0].strip()
             if not line or line == '---':
                 continue
-            field = line.split()[-1].split('=')[0]
-            assert field in DOC, f'{rel}: field {field!r} is not in docs/interfaces.md'
+            typ, rest = line.split(maxsplit=1)
+            # Constants as `NAME=value`, fields as `type name`, exactly as declared.
+            want = f'`{rest.replace(" ", "")}`' if '=' in rest else f'`{typ} {rest}`'
+            assert want in DOC, f'{rel}: {want} is not in docs/interfaces.md'
 
 
 def test_generated_parameter_tables_are_current():

@@ -51,17 +51,30 @@ def test_window_means_and_thrust(tmp_path):
         ex.Window(s).result()
 
 
+def test_window_averages_whole_cycles_only():
+    s = ex.Setting('throttle', 1.0, 0.0, 1.0, 1.0)
+    w = ex.Window(s)
+    f_hz, t = 10.0, np.arange(0.0, 1.03, 1e-3)  # 10.3 cycles: a partial cycle at the end
+    w.phi_t_s, w.phi_rad = list(t), list(np.sin(2 * np.pi * f_hz * t))
+    w.t_s = list(t)
+    w.wrench = [[0, 0, 0.2 + 0.1 * np.sin(2 * np.pi * f_hz * x), 0, 0, 0] for x in t]
+    r = w.result()
+    assert r['cycles'] == 9   # up-crossings at 0.1 ... 1.0 s
+    assert r['fz_n'] == pytest.approx(0.2, abs=1e-4)   # the plain mean over 1.03 s is off
+    assert abs(np.mean([x[2] for x in w.wrench]) - 0.2) > 1e-3
+
+
 def test_reports_are_written(tmp_path):
     rows = []
     for u in (0.5, 0.75, 1.0):
         rows.append(dict(experiment='throttle', throttle=u, tilt_deg=0.0, frequency_hz=10 * u,
                          fx_n=0.0, fy_n=0.0, fz_n=0.2 * u, tx_nm=0.0, ty_nm=-0.017, tz_nm=0.0,
-                         thrust_n=0.2 * u, samples=10, phi_samples=10))
+                         thrust_n=0.2 * u, samples=10, phi_samples=10, cycles=3))
     for b in (-90, 0, 90):
         rows.append(dict(experiment='tilt', throttle=0.9, tilt_deg=float(b), frequency_hz=10.0,
                          fx_n=0.0, fy_n=-0.18 * math.sin(math.radians(b)),
                          fz_n=0.18 * math.cos(math.radians(b)), tx_nm=0.0, ty_nm=0.0, tz_nm=0.0,
-                         thrust_n=0.18, samples=10, phi_samples=10))
+                         thrust_n=0.18, samples=10, phi_samples=10, cycles=3))
     ex.write_csv(rows, tmp_path / 'f.csv')
     assert (tmp_path / 'f.csv').read_text().count('\n') == 7
     md = ex.summary_markdown(rows)

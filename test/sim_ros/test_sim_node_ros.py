@@ -54,12 +54,19 @@ class PlantClient:
         with self.lock:
             return self.t(self.joints[-1].header.stamp) if self.joints else 0.0
 
-    def hold(self, throttle, tilt_rad, duration_s):
+    def hold(self, throttle, tilt_rad, duration_s, wall_limit_s=60.0):
         """Keep commanding for `duration_s` of simulated time (feeds the plant's watchdog)."""
         t_end = self.sim_now() + duration_s
+        wall_end = time.monotonic() + wall_limit_s
         while self.sim_now() < t_end:
+            assert time.monotonic() < wall_end, 'simulated time stopped advancing (is sim_node alive?)'
             self.command(throttle, tilt_rad)
-            time.sleep(0.05)
+            time.sleep(0.02)
+
+    def wait_sim(self, duration_s, wall_limit_s=60.0):
+        """Let `duration_s` of simulated time pass without commanding."""
+        t_end = self.sim_now() + duration_s
+        wait_for(lambda: self.sim_now() >= t_end, wall_limit_s, what=f'{duration_s} s of simulated time')
 
     def window(self, t0, t1):
         with self.lock:
@@ -71,9 +78,15 @@ class PlantClient:
         return js, phi, tilt, f, w
 
 
+TIMEOUT_S = 2.0  # the plant's command watchdog in these tests: room for a loaded machine
+
+
 @pytest.fixture
-def rig(ros_graph):
-    ros_graph.launch('tiltwing_sim', 'sim.launch.xml', plant_mode='rig', real_time_factor='3.0')
+def rig(ros_graph, tmp_path):
+    overrides = tmp_path / 'watchdog.yaml'
+    overrides.write_text(f'/**:\n  ros__parameters:\n    command_timeout_s: {TIMEOUT_S}\n')
+    ros_graph.launch('tiltwing_sim', 'sim.launch.xml', plant_mode='rig', real_time_factor='3.0',
+                     overrides=str(overrides))
     client = PlantClient(ros_graph)
     ros_graph.spin()
     wait_for(lambda: client.joints and client.wrench, 30.0, what='joint states and wrenches from sim_node')
@@ -113,30 +126,32 @@ def test_flaps_and_vectors_thrust_over_dds(rig):
 def test_bad_commands_are_rejected_and_named(rig):
     graph, c = rig
     c.hold(0.8, 0.0, 1.5)
-    bad = [[math.nan, 0.5], [0.5, 1.7], [0.3]]
-    for data in bad:
+    # From now on only bad commands: if any were taken, the wing would stop or NaN would show.
+    for data in ([math.nan, 0.5], [0.5, 1.7], [0.3], [0.0, 0.0, 0.0]):
         c.pub_motor.publish(Float64MultiArray(data=data))
     c.pub_tilt.publish(Float64MultiArray(data=[0.0, 2.0]))
     t = c.sim_now()
-    c.hold(0.8, 0.0, 1.0)
-    _, phi, _, _, _ = c.window(t, t + 1.0)
+    c.wait_sim(1.0)  # below the watchdog timeout: the last valid command must stay in force
+    _, phi, tilt, _, _ = c.window(t, t + 1.0)
+    assert np.all(np.isfinite(phi)) and np.all(np.abs(tilt) < 0.01)
     assert math.degrees(phi.max() - phi.min()) > 150.0, 'the last valid command must stay in force'
     log = wait_for(lambda: (lambda s: s if "allowed range [-1.5708, 1.5708]" in s else None)(
         graph.output('sim')), 10.0, what='the tilt rejection in the sim log')
     assert "data[0] (left)' = nan is not finite" in log
     assert "data[1] (right)' = 1.7 is out of range; allowed range [-1, 1]" in log
+    assert "field 'data' has 1 element(s); expected exactly 2" in log
 
 
 def test_watchdog_stops_motors_without_commands(rig):
     graph, c = rig
     c.hold(0.9, 0.0, 1.5)
     t_stop = c.sim_now()
-    # No more commands: after command_timeout_s (0.5 s) the motors stop and the wing comes to rest.
-    wait_for(lambda: c.sim_now() > t_stop + 3.0, 30.0, what='3 s of simulated time')
-    js, phi, _, _, _ = c.window(t_stop + 2.0, t_stop + 3.0)
+    # No more commands: after command_timeout_s the motors stop and the wing comes to rest.
+    c.wait_sim(TIMEOUT_S + 2.5)
+    js, phi, _, _, _ = c.window(t_stop + TIMEOUT_S + 1.5, t_stop + TIMEOUT_S + 2.5)
     assert len(js) > 10
     assert math.degrees(phi.max() - phi.min()) < 5.0, 'the wing must stop after the command timeout'
-    assert 'no motor command for 0.5 s: motors stopped' in graph.output('sim')
+    assert f'no motor command for {TIMEOUT_S} s: motors stopped' in graph.output('sim')
 
 
 def test_clean_exit(rig):
@@ -167,3 +182,34 @@ def test_free_mode_falls_under_gravity_with_motors_off(ros_graph, tmp_path):
     # Fitted vertical acceleration of the body, wings still: -g (REP-103: z up).
     acc = 2.0 * np.polyfit(t[sel] - t[sel][0], z[sel], 2)[0]
     assert acc == pytest.approx(-9.81, rel=0.05)
+
+
+def _sim_argv(*params):
+    import sys
+    from tiltwing_common.launch_xml import NodeAction
+    exe = NodeAction('tiltwing_sim', 'sim_node').executable_path()
+    argv = [sys.executable, exe, '--ros-args']
+    for p in params:
+        argv += ['-p', p]
+    return argv
+
+
+@pytest.mark.parametrize('param, needle', [
+    ('joint_state_rate_hz:=300.0', "'joint_state_rate_hz' = 300 Hz is not 1/(N dt_s)"),
+    ('plant_mode:=orbit', "parameter 'plant_mode' = 'orbit': allowed one of 'rig', 'free'"),
+    ('dt_s:=0.5', "'dt_s'"),
+])
+def test_bad_startup_parameters_exit_2_naming_the_key(ros_graph, param, needle):
+    p = ros_graph.run('sim', _sim_argv(param))
+    wait_for(lambda: p.returncode is not None, 30.0, what='sim_node to refuse its parameters')
+    assert p.returncode == 2
+    assert needle in ros_graph.output('sim')
+
+
+def test_integer_real_time_factor_means_as_fast_as_possible(ros_graph):
+    """`real_time_factor:=0` (an INTEGER on the command line) is accepted for the double."""
+    ros_graph.run('sim', _sim_argv('real_time_factor:=0', 'plant_mode:=rig'))
+    client = PlantClient(ros_graph)
+    ros_graph.spin()
+    wait_for(lambda: client.sim_now() > 2.0, 30.0, what='2 s of simulated time')
+    assert ros_graph.stop_processes() == {'sim': 0}

@@ -146,7 +146,7 @@ class ActuatorOutputNode(Node):
 
         self.create_subscription(Float64MultiArray, 'actuators/motor_command', self._on_motor, qos.COMMAND)
         self.create_subscription(Float64MultiArray, 'actuators/tilt_command', self._on_tilt, qos.COMMAND)
-        self.pub_diag = self.create_publisher(DiagnosticArray, 'diagnostics', 10)
+        self.pub_diag = self.create_publisher(DiagnosticArray, '/diagnostics', 10)  # absolute, as diagnostic_updater
         self.pub_js = (self.create_publisher(JointState, 'wings/joint_states', qos.SENSOR)
                        if p['publish_tilt_joint_states'] else None)
         self._prev_tilts = None

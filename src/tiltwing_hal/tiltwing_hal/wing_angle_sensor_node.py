@@ -180,7 +180,7 @@ class WingAngleSensorNode(Node):
 
         self.pub_js = self.create_publisher(JointState, 'wings/joint_states', qos.SENSOR)
         self.pub_field = self.create_publisher(MagneticField, f"wings/{p['side']}/magnetic_field", qos.SENSOR)
-        self.pub_diag = self.create_publisher(DiagnosticArray, 'diagnostics', 10)
+        self.pub_diag = self.create_publisher(DiagnosticArray, '/diagnostics', 10)  # absolute, as diagnostic_updater
 
         # statistics for diagnostics (sampling thread writes, timer reads under the lock)
         self._window_samples = 0

@@ -73,6 +73,8 @@ def main(argv=None) -> int:
     p.add_argument('topic')
     p.add_argument('type')
     p.add_argument('values', nargs='?', default='{}')
+    p.add_argument('--rate', type=float, default=0.0,
+                   help='publish at this rate (Hz) until Ctrl-C, like ros2 topic pub -r; 0 = once')
     e = sub.add_parser('echo', help="print messages (QoS matched to the publishers')")
     e.add_argument('topic')
     e.add_argument('type')
@@ -98,9 +100,13 @@ def main(argv=None) -> int:
             deadline = time.monotonic() + 2.0  # give discovery a moment, as ros2 topic pub does
             while pub.get_subscription_count() == 0 and time.monotonic() < deadline:
                 rclpy.spin_once(node, timeout_sec=0.05)
-            pub.publish(fill(cls(), yaml.safe_load(a.values)))
+            msg = fill(cls(), yaml.safe_load(a.values))
+            pub.publish(msg)
+            print(f'published to {pub.topic_name}' + (f' at {a.rate:g} Hz (Ctrl-C to stop)' if a.rate > 0 else ''))
+            while a.rate > 0 and rclpy.ok():
+                rclpy.spin_once(node, timeout_sec=1.0 / a.rate)
+                pub.publish(msg)
             rclpy.spin_once(node, timeout_sec=0.2)
-            print(f'published to {pub.topic_name}')
         elif a.verb == 'echo':
             seen = [0]
 
@@ -117,6 +123,9 @@ def main(argv=None) -> int:
                 return 1
             fut = cli.call_async(fill(cls.Request(), yaml.safe_load(a.values)))
             rclpy.spin_until_future_complete(node, fut, timeout_sec=10.0)
+            if not fut.done():
+                print(f'service {a.service} did not answer within 10 s', file=sys.stderr)
+                return 1
             print(yaml.safe_dump(to_dict(fut.result()), sort_keys=False).rstrip())
     except (KeyboardInterrupt, ExternalShutdownException):
         pass

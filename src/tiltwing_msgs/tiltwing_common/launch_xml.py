@@ -44,6 +44,8 @@ class NodeAction:
     params: Dict[str, str] = field(default_factory=dict)
     remaps: List[tuple] = field(default_factory=list)
     args: List[str] = field(default_factory=list)
+    #: on_exit="shutdown": the whole launch ends when this process exits (as ros2 launch).
+    shutdown_on_exit: bool = False
 
     def executable_path(self) -> str:
         from ament_index_python.packages import get_package_prefix
@@ -181,15 +183,38 @@ def _walk(el: ET.Element, ctx: _Context, nodes: List[NodeAction], path: Path, gi
             raise LaunchError(f'{where}: element not supported by this launch reader')
 
 
+_ATTRS = {
+    'node': {'pkg', 'exec', 'name', 'namespace', 'args', 'output', 'if', 'unless', 'on_exit'},
+    'param': {'from', 'name', 'value'},
+    'remap': {'from', 'to'},
+}
+
+
+def _check_attrs(el: ET.Element, where: str):
+    extra = set(el.attrib) - _ATTRS[el.tag]
+    if extra:
+        raise LaunchError(f'{where}: attribute(s) {sorted(extra)} of <{el.tag}> not supported by this reader')
+
+
 def _node(el: ET.Element, ctx: _Context, where: str) -> NodeAction:
     a = el.attrib
-    ns = ctx.subst(a.get('namespace', ''), where).strip('/')
-    full_ns = '/'.join(p for p in (ctx.namespace.strip('/'), ns) if p)
+    _check_attrs(el, where)
+    on_exit = a.get('on_exit', '')
+    if on_exit not in ('', 'shutdown'):
+        raise LaunchError(f"{where}: on_exit={on_exit!r}: only 'shutdown' is supported")
+    ns_attr = ctx.subst(a.get('namespace', ''), where)
+    if ns_attr.startswith('/'):  # absolute: pushed namespaces do not apply (launch_ros)
+        full_ns = ns_attr.strip('/')
+    else:
+        full_ns = '/'.join(p for p in (ctx.namespace.strip('/'), ns_attr.strip('/')) if p)
     node = NodeAction(package=ctx.subst(a['pkg'], where), executable=ctx.subst(a['exec'], where),
                       name=ctx.subst(a.get('name'), where) or None,
                       namespace=('/' + full_ns) if full_ns else '',
-                      args=shlex.split(ctx.subst(a.get('args', ''), where)))
+                      args=shlex.split(ctx.subst(a.get('args', ''), where)),
+                      shutdown_on_exit=on_exit == 'shutdown')
     for c in el:
+        if c.tag in _ATTRS:
+            _check_attrs(c, where)
         if c.tag == 'param':
             if 'from' in c.attrib:
                 f = ctx.subst(c.attrib['from'], where)
@@ -224,8 +249,17 @@ def parse_launch_args(items: List[str]) -> Dict[str, str]:
 
 
 def main(argv: Optional[List[str]] = None) -> int:
-    """`ros2 launch`-like entry: start every node of the file, stop them all on Ctrl-C."""
+    """`ros2 launch`-like entry: start every node of the file, stop them all on Ctrl-C/SIGTERM.
+
+    Ends when a node marked on_exit="shutdown" exits (returning its exit code, so a failed
+    client fails the command), or when every node has exited (the first non-zero code).
+    """
+    import signal
     from .processes import ProcessGroup
+
+    def _term(*_):
+        raise KeyboardInterrupt
+    signal.signal(signal.SIGTERM, _term)
     argv = list(sys.argv[1:] if argv is None else argv)
     if len(argv) < 2 or argv[0] in ('-h', '--help'):
         print(__doc__)
@@ -236,9 +270,9 @@ def main(argv: Optional[List[str]] = None) -> int:
         print(f'error: {exc}', file=sys.stderr)
         return 2
     with ProcessGroup() as group:
-        for n in nodes:
-            group.start(n.label, n.command(sys.executable))
-        return group.wait_any()
+        procs = [group.start(n.label, n.command(sys.executable)) for n in nodes]
+        decisive = [p for p, n in zip(procs, nodes) if n.shutdown_on_exit]
+        return group.wait(decisive)
 
 
 if __name__ == '__main__':

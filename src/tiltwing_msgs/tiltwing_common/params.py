@@ -56,6 +56,8 @@ class ParamSpec:
         return None
 
     def descriptor(self) -> ParameterDescriptor:
+        # Start-up-only parameters are not marked read_only: rclpy's refusal would not say why;
+        # the on-set check refuses them with "read at start-up only" instead.
         d = ParameterDescriptor(name=self.name, read_only=self.read_only,
                                 description=self.description
                                 + ('' if self.dynamic else ' (read at start-up)'))
@@ -90,7 +92,17 @@ def declare(node: Node, specs: Sequence[ParamSpec],
     """
     table = {s.name: s for s in specs}
     values: Dict[str, Any] = {}
+    overrides = node._parameter_overrides  # noqa: SLF001 - no public API to read them
     for s in specs:
+        # `-p rate:=0` and launch `value="0"` arrive as INTEGER: accept them for a DOUBLE.
+        given = overrides.get(s.name)
+        if isinstance(s.default, float) and given is not None \
+                and given.type_ == Parameter.Type.INTEGER:
+            overrides[s.name] = Parameter(s.name, Parameter.Type.DOUBLE, float(given.value))
+        elif isinstance(s.default, list) and s.default and isinstance(s.default[0], float) \
+                and given is not None and given.type_ == Parameter.Type.INTEGER_ARRAY:
+            overrides[s.name] = Parameter(s.name, Parameter.Type.DOUBLE_ARRAY,
+                                          [float(v) for v in given.value])
         try:
             p = node.declare_parameter(s.name, s.default, s.descriptor())
         except Exception as exc:  # rclpy raises several types for bad overrides

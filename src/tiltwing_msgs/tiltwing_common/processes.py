@@ -13,6 +13,15 @@ import time
 from typing import Dict, List, Optional
 
 
+def _die_with_parent():
+    """In the child: get SIGTERM when the parent dies, so no node outlives its supervisor."""
+    try:
+        import ctypes
+        ctypes.CDLL('libc.so.6', use_errno=True).prctl(1, signal.SIGTERM)  # PR_SET_PDEATHSIG
+    except (OSError, AttributeError):
+        pass
+
+
 class ManagedProcess:
     def __init__(self, label: str, argv: List[str], env: Dict[str, str], log_path: Optional[str]):
         self.label = label
@@ -21,7 +30,7 @@ class ManagedProcess:
         self._log = open(log_path, 'wb') if log_path else None
         out = self._log if self._log else subprocess.PIPE
         self.proc = subprocess.Popen(argv, env=env, stdout=out, stderr=subprocess.STDOUT,
-                                     start_new_session=True)
+                                     start_new_session=True, preexec_fn=_die_with_parent)
         self._pump = None
         self._interrupted = False
         if self._log is None:
@@ -95,13 +104,15 @@ class ProcessGroup:
         self.procs.append(p)
         return p
 
-    def wait_any(self, poll_s: float = 0.2) -> int:
-        """Block until one process exits or Ctrl-C; return that exit code (0 on Ctrl-C)."""
+    def wait(self, decisive: List[ManagedProcess], poll_s: float = 0.2) -> int:
+        """Block until one of `decisive` exits (its code), or all exit (first non-zero), or Ctrl-C (0)."""
         try:
             while True:
-                for p in self.procs:
+                for p in decisive:
                     if p.returncode is not None:
                         return p.returncode
+                if all(p.returncode is not None for p in self.procs):
+                    return next((p.returncode for p in self.procs if p.returncode), 0)
                 time.sleep(poll_s)
         except KeyboardInterrupt:
             return 0

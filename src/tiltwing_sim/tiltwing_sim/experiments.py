@@ -39,19 +39,23 @@ def schedule(throttles: Sequence[float] = (0.5, 0.6, 0.7, 0.8, 0.9, 1.0),
     return out
 
 
-def flapping_frequency_hz(t_s: np.ndarray, phi_rad: np.ndarray) -> float:
-    """Mean flapping frequency from upward mid-stroke crossings of φ (NaN if < 2 cycles)."""
+def upcrossings_s(t_s: np.ndarray, phi_rad: np.ndarray) -> np.ndarray:
+    """Instants (s) at which φ crosses its mid-stroke value upward (linear interpolation)."""
     t_s, phi = np.asarray(t_s, float), np.asarray(phi_rad, float)
     if phi.size < 4:
-        return float('nan')
+        return np.empty(0)
     centred = phi - 0.5 * (phi.max() + phi.min())
     up = np.flatnonzero((centred[:-1] < 0.0) & (centred[1:] >= 0.0))
-    if up.size < 2:
-        return float('nan')
-    # Linear interpolation of each crossing instant.
     a, b = centred[up], centred[up + 1]
-    tc = t_s[up] + (t_s[up + 1] - t_s[up]) * (-a / (b - a))
-    return float((up.size - 1) / (tc[-1] - tc[0]))
+    return t_s[up] + (t_s[up + 1] - t_s[up]) * (-a / (b - a))
+
+
+def flapping_frequency_hz(t_s: np.ndarray, phi_rad: np.ndarray) -> float:
+    """Mean flapping frequency from upward mid-stroke crossings of φ (NaN if < 2 cycles)."""
+    tc = upcrossings_s(t_s, phi_rad)
+    if tc.size < 2:
+        return float('nan')
+    return float((tc.size - 1) / (tc[-1] - tc[0]))
 
 
 @dataclass
@@ -68,6 +72,15 @@ class Window:
         w = np.asarray(self.wrench, float).reshape(-1, 6)
         if w.shape[0] == 0:
             raise ValueError(f'no wrench samples received for {self.setting}')
+        # Average over whole flapping cycles only: a partial cycle biases the mean.
+        tc = upcrossings_s(np.asarray(self.phi_t_s), np.asarray(self.phi_rad))
+        t = np.asarray(self.t_s, float)
+        whole = np.zeros(0, bool)
+        if tc.size >= 2 and t.size == w.shape[0]:
+            whole = (t >= tc[0]) & (t < tc[-1])
+        cycles = int(tc.size - 1) if whole.any() else 0
+        if cycles:
+            w = w[whole]
         mean = w.mean(axis=0)
         fx, fy, fz = mean[:3]
         return {
@@ -80,11 +93,12 @@ class Window:
             'thrust_n': math.sqrt(fy * fy + fz * fz),
             'samples': int(w.shape[0]),
             'phi_samples': len(self.phi_rad),
+            'cycles': cycles,
         }
 
 
 COLUMNS = ['experiment', 'throttle', 'tilt_deg', 'frequency_hz', 'fx_n', 'fy_n', 'fz_n',
-           'tx_nm', 'ty_nm', 'tz_nm', 'thrust_n', 'samples', 'phi_samples']
+           'tx_nm', 'ty_nm', 'tz_nm', 'thrust_n', 'samples', 'phi_samples', 'cycles']
 
 
 def write_csv(rows: List[Dict[str, float]], path: Path):
@@ -101,7 +115,8 @@ def summary_markdown(rows: List[Dict[str, float]]) -> str:
     tilt = [r for r in rows if r['experiment'] == 'tilt']
     lines = ['# Rig experiments (simulated plant, over ROS)', '',
              'Cycle-averaged loads of the left propulsion unit in its frame S '
-             '(docs/architecture.md), averaged over each measurement window.', '',
+             '(docs/architecture.md), averaged over the whole flapping cycles of each '
+             'measurement window.', '',
              '## Throttle series (β = 0)', '',
              '| throttle | f (Hz) | F_x (N) | F_y (N) | F_z lift (N) | T_x (N·mm) | T_y (N·mm) | T_z (N·mm) |',
              '|---:|---:|---:|---:|---:|---:|---:|---:|']

@@ -12,6 +12,7 @@ import math
 from pathlib import Path
 import sys
 import threading
+import time
 
 import rclpy
 from geometry_msgs.msg import WrenchStamped
@@ -43,6 +44,7 @@ class RigExperiments(Node):
         self.current = None
         self.last_cmd_s = -1.0
         self.error = None
+        self.last_joint_wall = time.monotonic()
         self.pub_motor = self.create_publisher(Float64MultiArray, 'actuators/motor_command', qos.COMMAND)
         self.pub_tilt = self.create_publisher(Float64MultiArray, 'actuators/tilt_command', qos.COMMAND)
         self.create_subscription(JointState, 'wings/joint_states', self._on_joints, qos.SENSOR)
@@ -53,6 +55,7 @@ class RigExperiments(Node):
         self.pub_tilt.publish(Float64MultiArray(data=[setting.tilt_rad, setting.tilt_rad]))
 
     def _on_joints(self, msg: JointState):
+        self.last_joint_wall = time.monotonic()
         if self.done.is_set():
             return
         t = Time.from_msg(msg.header.stamp).nanoseconds * 1e-9
@@ -87,7 +90,9 @@ class RigExperiments(Node):
         ph = ex.phase_of(t, self.plan, self.t0)
         if ph is not None and ph[1] == 'measure':
             f, q = msg.wrench.force, msg.wrench.torque
-            self.windows[ph[0]].wrench.append([f.x, f.y, f.z, q.x, q.y, q.z])
+            w = self.windows[ph[0]]
+            w.t_s.append(t)
+            w.wrench.append([f.x, f.y, f.z, q.x, q.y, q.z])
 
     def _report(self, idx):
         try:
@@ -104,7 +109,6 @@ class RigExperiments(Node):
     def _finish(self):
         if self.current is not None and len(self.rows) < len(self.plan):
             self._report(self.current)
-        self.pub_motor.publish(Float64MultiArray(data=[0.0, 0.0]))
         self.done.set()
 
 
@@ -114,6 +118,8 @@ def main(argv=None):
     ap.add_argument('--out', default='out/rig_experiments', help='output folder')
     ap.add_argument('--quick', action='store_true', help='three throttle and five tilt settings, short windows')
     ap.add_argument('--timeout-s', type=float, default=900.0, help='give up after this much wall time')
+    ap.add_argument('--plant-timeout-s', type=float, default=30.0,
+                    help='give up if the plant sends no joint state for this long (wall time)')
     a = ap.parse_args(remove_ros_args(argv)[1:])
     if a.quick:
         plan = ex.schedule(throttles=(0.6, 0.8, 1.0), tilts_deg=(-90, -45, 0, 45, 90),
@@ -128,9 +134,20 @@ def main(argv=None):
     code = 0
     try:
         with BackgroundSpinner(node):
-            if not node.done.wait(a.timeout_s):
-                node.error = f'experiments did not finish within {a.timeout_s} s of wall time ' \
-                             '(is the plant running? see wings/joint_states)'
+            start = time.monotonic()
+            while not node.done.wait(0.5):
+                waited = time.monotonic() - start
+                silent = time.monotonic() - node.last_joint_wall
+                if silent > a.plant_timeout_s:
+                    node.error = (f'no wings/joint_states for {a.plant_timeout_s:g} s: is the plant '
+                                  'running (sim_node, or tiltwing_hal)?')
+                    break
+                if waited > a.timeout_s:
+                    node.error = f'experiments did not finish within {a.timeout_s:g} s of wall time'
+                    break
+            # Stop the motors and let the command go out before the node is destroyed.
+            node.pub_motor.publish(Float64MultiArray(data=[0.0, 0.0]))
+            time.sleep(0.2)
     except KeyboardInterrupt:
         node.error = 'interrupted'
     finally:

@@ -19,13 +19,15 @@ from std_msgs.msg import Float64MultiArray
 
 from tiltwing_common import qos
 from tiltwing_common.checks import InputError, RejectionThrottle, check_vector
-from tiltwing_common.params import ParamSpec, declare
+from tiltwing_common.params import ParameterError, ParamSpec, declare
 from tiltwing_common.runtime import run_node
 
 from .params import SimParams, _walk
 from .plant import Plant
 
 SIDES = ('left', 'right')
+TICK_BUDGET_S = 0.005   # wall time stepped per timer tick before the executor runs again
+MAX_LAG_S = 0.05        # wall time the plant may fall behind the requested pace
 # Physical parameters that may change while the plant runs; the rest are read at start-up.
 RUNTIME_PHYSICAL = ('wind_mps',)
 HALF_PI = 1.5707963267948966
@@ -83,12 +85,20 @@ class SimNode(Node):
                            for s in SIDES]
         self.pub_odom = self.create_publisher(Odometry, 'sim/odom', qos.SENSOR)
         self.pub_clock = self.create_publisher(ClockMsg, '/clock', 10)
-        self.pub_diag = self.create_publisher(DiagnosticArray, 'diagnostics', 10)
+        # Absolute, as diagnostic_updater does: the aggregator listens on /diagnostics.
+        self.pub_diag = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
 
-        # Each stream publishes every `n` integration steps.
-        self._every = {k: max(1, round(1.0 / (self.p[k] * self.dt_s)))
-                       for k in ('joint_state_rate_hz', 'imu_rate_hz', 'wrench_rate_hz',
-                                 'odom_rate_hz', 'clock_rate_hz')}
+        # Each stream publishes every `n` integration steps; a rate the step cannot give is
+        # refused rather than silently changed.
+        self._every = {}
+        for k in ('joint_state_rate_hz', 'imu_rate_hz', 'wrench_rate_hz', 'odom_rate_hz', 'clock_rate_hz'):
+            n = 1.0 / (self.p[k] * self.dt_s)
+            if n < 1.0 - 1e-9 or abs(n - round(n)) > 1e-6:
+                raise ParameterError(
+                    f"sim: parameter '{k}' = {self.p[k]:g} Hz is not 1/(N dt_s) for a whole N >= 1 "
+                    f"(dt_s = {self.dt_s:g} s): allowed e.g. {1 / self.dt_s:g}, {0.5 / self.dt_s:g}, "
+                    f"{0.25 / self.dt_s:g}, {0.2 / self.dt_s:g} Hz")
+            self._every[k] = round(n)
         self._step_count = 0
         self._wall0 = time.monotonic()
         self._sim0 = 0.0
@@ -99,6 +109,9 @@ class SimNode(Node):
         # The stepping timer runs on wall time: this node is the source of /clock.
         self.create_timer(0.002, self._tick, clock=steady)
         self.create_timer(1.0, self._diagnostics, clock=steady)
+        if self.get_parameter('use_sim_time').value:
+            self.get_logger().warning('use_sim_time is true, but this node is the source of /clock: '
+                                      'its pacing runs on wall time regardless')
         self.get_logger().info(
             f"plant_mode={self.plant.params.plant_mode} motor_model={self.plant.params.motor_model} "
             f"dt={self.dt_s * 1e3:.3g} ms real_time_factor={self.p['real_time_factor']}")
@@ -139,16 +152,20 @@ class SimNode(Node):
 
     # -- stepping ---------------------------------------------------------------------
     def _tick(self):
+        # Step for at most TICK_BUDGET_S of wall time, then return to the executor so that
+        # commands are taken in promptly whatever real-time factor is asked for.
         rtf = self.p['real_time_factor']
+        now = time.monotonic()
+        deadline = now + TICK_BUDGET_S
         if rtf > 0.0:
-            target = self._sim0 + rtf * (time.monotonic() - self._wall0)
-            # Never fall further behind than 50 ms of wall time: skip instead of spiralling.
-            if target - self.plant.time_s > 0.05 * rtf + self.dt_s:
-                self._sim0, self._wall0 = self.plant.time_s, time.monotonic()
+            target = self._sim0 + rtf * (now - self._wall0)
+            if target - self.plant.time_s > rtf * MAX_LAG_S:
+                # Cannot keep up: re-anchor instead of spiralling (achieved RTF in diagnostics).
+                self._sim0, self._wall0 = self.plant.time_s, now
                 target = self.plant.time_s + self.dt_s
         else:
-            target = self.plant.time_s + 0.01  # as fast as possible, in 10 ms slices
-        while self.plant.time_s + 0.5 * self.dt_s < target:
+            target = float('inf')  # as fast as possible
+        while self.plant.time_s + 0.5 * self.dt_s < target and time.monotonic() < deadline:
             self._step()
 
     def _step(self):
