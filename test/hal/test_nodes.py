@@ -10,6 +10,8 @@ import time
 
 import pytest
 
+from rostest_util import wait_for
+
 pytestmark = pytest.mark.ros
 
 rclpy = pytest.importorskip('rclpy')
@@ -30,13 +32,7 @@ def exe(name):
 
 
 def wait(pred, timeout_s, what):
-    deadline = time.monotonic() + timeout_s
-    while time.monotonic() < deadline:
-        v = pred()
-        if v:
-            return v
-        time.sleep(0.05)
-    pytest.fail(f'timed out after {timeout_s} s waiting for {what}')
+    return wait_for(pred, timeout_s, what=what)
 
 
 class Recorder:
