@@ -26,6 +26,7 @@ setup(
             'wing_sync = tiltwing_control.wing_sync_node:main',
             'mode_manager = tiltwing_control.mode_manager_node:main',
             'dihedral_servo = tiltwing_control.dihedral_servo_node:main',
+            'attitude_controller = tiltwing_control.attitude_node:main',
         ],
     },
 )

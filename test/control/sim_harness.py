@@ -16,12 +16,8 @@ import numpy as np
 from tiltwing_control.pll import EstimatorConfig, PhaseEstimator, SyncConfig, WingSynchroniser
 from tiltwing_control.validation import wrap_pi
 
-try:  # the simulated plant (another package of the workspace)
-    from tiltwing_sim.params import SimParams
-    from tiltwing_sim.plant import Plant
-    HAVE_PLANT = True
-except ImportError:  # pragma: no cover
-    HAVE_PLANT = False
+from tiltwing_sim.params import SimParams
+from tiltwing_sim.plant import Plant
 
 
 def make_plant(overrides=None, crank_rad=(0.0, 0.0)):

@@ -74,9 +74,6 @@ def test_every_parameter_is_documented():
 
 
 def test_node_parameters_are_in_the_yaml_and_documented(params):
-    pytest.importorskip('rclpy')
-    pytest.importorskip('tiltwing_common')
-    pytest.importorskip('tiltwing_msgs')
     from tiltwing_control import dihedral_servo_node, mode_manager_node, wing_sync_node
     doc = (ROOT / 'docs' / 'control.md').read_text()
     for node, mod in (('wing_sync', wing_sync_node), ('mode_manager', mode_manager_node),

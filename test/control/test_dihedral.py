@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from control.sim_harness import HAVE_PLANT, make_plant, run_servo
+from control.sim_harness import make_plant, run_servo
 from tiltwing_control.dihedral import (DihedralServo, DihedralServoConfig, branch_from_phase,
                                        dihedral_for_flap_angle, flap_angle_for_dihedral)
 
@@ -82,7 +82,6 @@ def test_bad_inputs():
 
 
 # ----------------------------------------------------------------------------- closed loop on the sim
-needs_plant = pytest.mark.skipif(not HAVE_PLANT, reason='tiltwing_sim not importable')
 
 # Steps in phi (deg) for the left wing; the right wing gets the mirrored sequence. Includes the
 # small steps the paper found hard (1-3 deg).
@@ -110,7 +109,6 @@ def settle_errors(log, steps, hold_s, tail_s=0.3):
     return np.array(final), np.array(motion)
 
 
-@needs_plant
 def test_improved_servo_within_two_degrees_without_oscillation():
     plant = make_plant({'joint_noise_rad': D(0.2)})
     servos = [DihedralServo(DihedralServoConfig()) for _ in range(2)]
@@ -121,7 +119,6 @@ def test_improved_servo_within_two_degrees_without_oscillation():
     assert np.max(motion) < 0.05, motion
 
 
-@needs_plant
 def test_improved_servo_holds_against_the_wind_load():
     plant = make_plant({'joint_noise_rad': D(0.2)})
     plant.wind_mps = (-6.0, 0.0, 0.0)          # the paper's 6 m/s fan, head-on
@@ -132,7 +129,6 @@ def test_improved_servo_holds_against_the_wind_load():
     assert np.max(motion) < 0.05, motion
 
 
-@needs_plant
 def test_paper_controller_reaches_the_commanded_angles_within_five_degrees():
     """The paper's P + +-10 deg deadzone, on steps of 15 deg or more (smaller ones fall inside
     its deadzone by design): its reported 'general accuracy of under 5 deg' as mean and median;
@@ -149,7 +145,6 @@ def test_paper_controller_reaches_the_commanded_angles_within_five_degrees():
     assert np.max(motion) < 0.05        # no oscillation without load
 
 
-@needs_plant
 def test_servo_on_the_other_crank_half():
     # Crank at pi: phi = A/2 sin(psi) falls with a positive command (branch -1).
     plant = make_plant({'joint_noise_rad': D(0.2)}, crank_rad=(math.pi, math.pi))

@@ -10,11 +10,10 @@ import math
 import numpy as np
 import pytest
 
-from control.sim_harness import HAVE_PLANT, rig_mean_wrench
+from control.sim_harness import rig_mean_wrench
 from tiltwing_control.mixers import (DIRECTIONAL, HOVER, Geometry, Mixer, MixerConfig,
                                      PolynomialUnitModel, body_wrench)
 
-pytestmark = pytest.mark.skipif(not HAVE_PLANT, reason='tiltwing_sim not importable')
 D = math.radians
 
 

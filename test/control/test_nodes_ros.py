@@ -14,9 +14,6 @@ from rostest_util import wait_for
 
 pytestmark = pytest.mark.ros
 
-rclpy = pytest.importorskip('rclpy')
-pytest.importorskip('tiltwing_msgs')
-pytest.importorskip('tiltwing_common')
 
 from geometry_msgs.msg import WrenchStamped  # noqa: E402
 from std_msgs.msg import Float64MultiArray  # noqa: E402

@@ -4,7 +4,7 @@ import math
 import numpy as np
 import pytest
 
-from tiltwing_control.pll import (EstimatorConfig, PhaseEstimate, PhaseEstimator, SyncConfig,
+from tiltwing_control.pll import (PhaseEstimate, PhaseEstimator, SyncConfig,
                                   WingSynchroniser)
 from tiltwing_control.validation import wrap_pi
 

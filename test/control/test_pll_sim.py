@@ -9,11 +9,10 @@ import math
 import numpy as np
 import pytest
 
-from control.sim_harness import HAVE_PLANT, MISMATCHED, make_plant, run_sync
+from control.sim_harness import MISMATCHED, make_plant, run_sync
 from tiltwing_control.pll import SyncConfig, WingSynchroniser
 from tiltwing_control.validation import wrap_pi
 
-pytestmark = pytest.mark.skipif(not HAVE_PLANT, reason='tiltwing_sim not importable')
 D = math.radians
 NOISY = dict(MISMATCHED, joint_noise_rad=D(0.5))
 RATE = 317.0

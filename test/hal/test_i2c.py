@@ -38,7 +38,7 @@ class FakeSMBus:
 
 @pytest.fixture
 def bus(monkeypatch):
-    smbus2 = pytest.importorskip('smbus2')
+    import smbus2
     monkeypatch.setattr(smbus2, 'SMBus', FakeSMBus)
     FakeSMBus.fail = None
     b = Smbus2Bus(1, clock_hz=1e6)

@@ -14,8 +14,6 @@ from rostest_util import wait_for
 
 pytestmark = pytest.mark.ros
 
-rclpy = pytest.importorskip('rclpy')
-pytest.importorskip('tiltwing_common')
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus  # noqa: E402
 from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue  # noqa: E402

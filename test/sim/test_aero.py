@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from tiltwing_sim import study
-from tiltwing_sim.aero import (TERMS, BladeElementModel, angle_of_attack_paper, cop_fraction,
+from tiltwing_sim.aero import (TERMS, BladeElementModel, cop_fraction,
                                drag_coefficient, lift_coefficient)
 from tiltwing_sim.params import AeroParams, SimParams, WingParams
 from tiltwing_sim.plant import Plant

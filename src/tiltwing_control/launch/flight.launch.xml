@@ -5,6 +5,8 @@
        ros2 launch tiltwing_control flight.launch.xml namespace:=robot1 -->
   <arg name="plant" default="sim" description="sim (tiltwing_sim) or hal (tiltwing_hal)"/>
   <arg name="namespace" default="" description="namespace of every node of the graph"/>
+  <arg name="flight_control" default="false"
+       description="true: start attitude_controller (closed-loop flight; not yet able to hold hover, docs/flight_control.md); false: control/wrench_command comes from you"/>
   <group>
     <push-ros-namespace namespace="$(var namespace)"/>
     <include file="$(find-pkg-share tiltwing_control)/launch/plant.launch.xml">
@@ -21,6 +23,13 @@
     </node>
     <node pkg="tiltwing_control" exec="dihedral_servo" name="dihedral_servo" output="screen">
       <param from="$(find-pkg-share tiltwing_control)/config/control.yaml"/>
+      <param from="$(find-pkg-share tiltwing_control)/config/control_$(var plant).yaml"/>
+    </node>
+    <!-- Flight control (cascaded attitude/rate loops, altitude and horizontal hold) ->
+         control/wrench_command for the mode manager's mixers; gains in control_attitude.yaml. -->
+    <node pkg="tiltwing_control" exec="attitude_controller" name="attitude_controller" output="screen"
+          if="$(var flight_control)">
+      <param from="$(find-pkg-share tiltwing_control)/config/control_attitude.yaml"/>
       <param from="$(find-pkg-share tiltwing_control)/config/control_$(var plant).yaml"/>
     </node>
   </group>

@@ -28,7 +28,12 @@ frequency (``wing_sync/status``). A moving average of length T has zeros at ever
 multiple of 1/T, so it removes the flapping fundamental and all its harmonics exactly,
 at the cost of a pure delay of T/2 (50 ms at 10 Hz) that the gains are designed around.
 The derivative of the averaged rate ``(w(t) - w(t - T)) / T`` carries no flapping ripple
-either, so the D term acts on the measurement without amplifying the oscillation.
+either, so the D term acts on the measurement without amplifying the oscillation. A notch
+cascade at f, 2f, ... (``filter.kind: notch``, less delay, only the tuned harmonics) and
+raw samples (``none``) are the alternatives (``FilterConfig``).
+
+Measured in free-flight simulation (docs/flight_control.md): pitch, altitude and thrust are
+controlled; roll is not stabilisable by differential throttle in the current plant.
 """
 
 from __future__ import annotations
@@ -280,6 +285,179 @@ class AttitudeAverage(CycleAverage):
         return ref.copy() if n < 1e-9 else m / n
 
 
+class HarmonicNotch:
+    """Notches at f, 2f, ... n f (plus an optional first-order low-pass) on a vector signal.
+
+    Each section is the continuous notch ``(s^2 + w^2) / (s^2 + (w/Q) s + w^2)`` written as
+    ``1 - band-pass``, discretised per sample with the trapezoidal rule and the actual
+    sample interval, pre-warped so the discrete zero sits exactly at w (irregular sampling
+    and a changing flapping frequency are handled without re-designing a fixed-rate IIR).
+    Harmonics above 0.45 of the sample rate are skipped.
+    """
+
+    def __init__(self, dim: int, frequency_hz: float, harmonics: int, q: float, lowpass_hz: float = 0.0):
+        self.dim = int(dim)
+        self.frequency_hz = float(frequency_hz)
+        self.harmonics = int(harmonics)
+        self.q = float(q)
+        self.lowpass_hz = float(lowpass_hz)
+        self.reset()
+
+    def reset(self):
+        self._x = np.zeros((self.harmonics, 2, self.dim))
+        self._u_prev: Optional[np.ndarray] = None      # per-section input at the previous sample
+        self._t: Optional[float] = None
+        self._y: Optional[np.ndarray] = None
+        self._lp: Optional[np.ndarray] = None
+
+    @property
+    def last_time(self) -> Optional[float]:
+        return self._t
+
+    def add(self, t: float, u) -> np.ndarray:
+        u = np.asarray(u, dtype=float).reshape(self.dim)
+        if self._t is None:
+            # start at rest on the first sample (no start-up transient from a zero state)
+            self._t, self._u_prev = float(t), np.tile(u, (self.harmonics, 1))
+            self._y = u.copy()
+            self._lp = u.copy()
+            return self._y.copy()
+        h = float(t) - self._t
+        if h < 0.0:
+            raise ValueError(f't_s = {t:.6g} is earlier than the previous sample {self._t:.6g} '
+                             f'(allowed range [{self._t:.6g}, inf))')
+        if h == 0.0:
+            return self._y.copy()
+        self._t = float(t)
+        x = u
+        for k in range(self.harmonics):
+            w0 = 2.0 * math.pi * self.frequency_hz * (k + 1)
+            if w0 * h >= 0.9 * math.pi:           # above 0.45 fs: not representable
+                self._u_prev[k] = x
+                continue
+            w = (2.0 / h) * math.tan(0.5 * w0 * h)   # pre-warped
+            b = w / self.q
+            a = 0.5 * h
+            # M x+ = N x + a B (u- + u+), M = [[1, -a], [w^2 a, 1 + b a]], N = [[1, a], [-w^2 a, 1 - b a]]
+            x1, x2 = self._x[k]
+            r1 = x1 + a * x2
+            r2 = -w * w * a * x1 + (1.0 - b * a) * x2 + a * (self._u_prev[k] + x)
+            det = (1.0 + b * a) + w * w * a * a
+            n1 = ((1.0 + b * a) * r1 + a * r2) / det
+            n2 = (-w * w * a * r1 + r2) / det
+            self._x[k, 0], self._x[k, 1] = n1, n2
+            self._u_prev[k] = x
+            x = x - b * n2
+        if self.lowpass_hz > 0.0:
+            alpha = 1.0 - math.exp(-2.0 * math.pi * self.lowpass_hz * h)
+            self._lp = self._lp + alpha * (x - self._lp)
+            x = self._lp
+        self._y = x
+        return x.copy()
+
+    def value(self) -> Optional[np.ndarray]:
+        return None if self._y is None else self._y.copy()
+
+
+class _Raw:
+    """'none': the latest sample as it is."""
+
+    def __init__(self, dim: int):
+        self.dim = dim
+        self._y: Optional[np.ndarray] = None
+        self._t: Optional[float] = None
+
+    def reset(self):
+        self._y, self._t = None, None
+
+    def add(self, t: float, x):
+        if self._t is not None and t < self._t:
+            raise ValueError(f't_s = {t:.6g} is earlier than the previous sample {self._t:.6g} '
+                             f'(allowed range [{self._t:.6g}, inf))')
+        self._t, self._y = float(t), np.asarray(x, dtype=float).reshape(self.dim).copy()
+
+    def value(self):
+        return None if self._y is None else self._y.copy()
+
+
+class VectorFilter:
+    """One of the three filter kinds on a vector signal, retuned to the flapping frequency."""
+
+    def __init__(self, dim: int, config: 'FilterConfig'):
+        self.config = config
+        self.dim = dim
+        if config.kind == 'cycle_average':
+            self._f = CycleAverage(dim, config.window_for(None), config.max_window_s)
+        elif config.kind == 'notch':
+            self._f = HarmonicNotch(dim, config.frequency_for(None), config.notch_harmonics, config.notch_q,
+                                    config.lowpass_hz)
+        else:
+            self._f = _Raw(dim)
+
+    def retune(self, frequency_hz: float):
+        if isinstance(self._f, CycleAverage):
+            self._f.window_s = 1.0 / frequency_hz
+        elif isinstance(self._f, HarmonicNotch):
+            self._f.frequency_hz = frequency_hz
+
+    def reset(self):
+        self._f.reset()
+
+    def add(self, t: float, x):
+        self._f.add(t, x)
+
+    def value(self) -> Optional[np.ndarray]:
+        return self._f.value()
+
+
+class AttitudeFilter:
+    """The filter kind on an attitude: the quaternion chordal mean for 'cycle_average'; for
+    'notch', the ZYX Euler angles (yaw unwrapped) pass the notches and are recombined
+    (valid away from +-90 deg pitch, i.e. wherever hover and transition flight live)."""
+
+    def __init__(self, config: 'FilterConfig'):
+        self.config = config
+        if config.kind == 'cycle_average':
+            self._avg = AttitudeAverage(config.window_for(None), config.max_window_s)
+        else:
+            self._avg = None
+            self._vec = VectorFilter(3, config)
+            self._yaw_prev: Optional[float] = None
+            self._yaw_unwrapped = 0.0
+
+    def retune(self, frequency_hz: float):
+        if self._avg is not None:
+            self._avg.window_s = 1.0 / frequency_hz
+        else:
+            self._vec.retune(frequency_hz)
+
+    def reset(self):
+        if self._avg is not None:
+            self._avg.reset()
+        else:
+            self._vec.reset()
+            self._yaw_prev = None
+            self._yaw_unwrapped = 0.0
+
+    def add(self, t: float, q):
+        if self._avg is not None:
+            self._avg.add(t, q)
+            return
+        r, p, y = quat_to_euler(quat_normalise(q))
+        if self._yaw_prev is None:
+            self._yaw_unwrapped = y
+        else:
+            self._yaw_unwrapped += wrap_pi(y - self._yaw_prev)
+        self._yaw_prev = y
+        self._vec.add(t, (r, p, self._yaw_unwrapped))
+
+    def value(self) -> Optional[np.ndarray]:
+        if self._avg is not None:
+            return self._avg.value()
+        e = self._vec.value()
+        return None if e is None else quat_from_euler(*e)
+
+
 # ============================================================================ configuration
 def _vec3(name: str, v, lo: float, hi: float) -> Tuple[float, float, float]:
     arr = check_vector(name, v, 3, lo, hi, labels=AXES)
@@ -302,12 +480,21 @@ class VehicleConfig:
 
 @dataclass(frozen=True)
 class FilterConfig:
-    """Cycle averaging against the flapping oscillation.
+    """Filtering of every measurement against the flapping oscillation.
 
-    ``kind``: 'cycle_average' (sliding mean over one flapping period, the PLL's measured
-    frequency, ``nominal_frequency_hz`` until it reports one) or 'none' (raw samples: only
-    for a body without flapping vibration, e.g. on the rig or in tests).
-    The window is 1/f clamped to [1/max_frequency_hz, 1/min_frequency_hz].
+    ``kind``:
+
+    * 'cycle_average': sliding mean over exactly one flapping period (the PLL's measured
+      frequency; ``nominal_frequency_hz`` until it reports one): zero gain at every
+      harmonic, linear phase, a pure delay of half a period (~50 ms);
+    * 'notch': a cascade of second-order notches at f, 2f, ... (``notch_harmonics``,
+      quality ``notch_q``) that follow the PLL frequency, discretised per sample with the
+      actual interval; far less delay at the loop frequencies (a few ms at 1-2 Hz for
+      Q = 2), but only the tuned harmonics are removed;
+    * 'none': raw samples (a body without flapping vibration: rig, tests).
+
+    ``lowpass_hz`` > 0 adds a first-order low-pass after the notches (harmonics above the
+    last notch). The frequency is clamped to [min_frequency_hz, max_frequency_hz].
     """
 
     kind: str = 'cycle_average'
@@ -315,23 +502,31 @@ class FilterConfig:
     min_frequency_hz: float = 4.0
     max_frequency_hz: float = 30.0
     frequency_timeout_s: float = 0.5
+    notch_q: float = 2.0
+    notch_harmonics: int = 3
+    lowpass_hz: float = 0.0
     derivative_tau_s: float = 0.0
 
     def __post_init__(self):
-        check_choice('filter.kind', self.kind, ('cycle_average', 'none'))
+        check_choice('filter.kind', self.kind, ('cycle_average', 'notch', 'none'))
         check_range('filter.min_frequency_hz', self.min_frequency_hz, 0.5, 100.0)
         check_range('filter.max_frequency_hz', self.max_frequency_hz, self.min_frequency_hz, 200.0)
         check_range('filter.nominal_frequency_hz', self.nominal_frequency_hz, self.min_frequency_hz,
                     self.max_frequency_hz)
         check_range('filter.frequency_timeout_s', self.frequency_timeout_s, 1e-3, 60.0)
+        check_range('filter.notch_q', self.notch_q, 0.1, 50.0)
+        check_range('filter.notch_harmonics', self.notch_harmonics, 1, 10)
+        check_range('filter.lowpass_hz', self.lowpass_hz, 0.0, 1000.0)
         check_range('filter.derivative_tau_s', self.derivative_tau_s, 0.0, 1.0)
 
-    def window_for(self, frequency_hz: Optional[float]) -> float:
-        if self.kind == 'none':
-            return 0.0
+    def frequency_for(self, frequency_hz: Optional[float]) -> float:
         f = self.nominal_frequency_hz if frequency_hz is None else frequency_hz
-        f = min(max(f, self.min_frequency_hz), self.max_frequency_hz)
-        return 1.0 / f
+        return min(max(f, self.min_frequency_hz), self.max_frequency_hz)
+
+    def window_for(self, frequency_hz: Optional[float]) -> float:
+        if self.kind != 'cycle_average':
+            return 0.0
+        return 1.0 / self.frequency_for(frequency_hz)
 
     @property
     def max_window_s(self) -> float:
@@ -342,8 +537,8 @@ class FilterConfig:
 class AttitudeLoopConfig:
     """Attitude loop: rate setpoint = -kp * (rotation-vector error), per body axis."""
 
-    kp_per_s: Tuple[float, float, float] = (3.0, 3.0, 2.0)
-    max_rate_rad_s: Tuple[float, float, float] = (2.0, 2.0, 1.5)
+    kp_per_s: Tuple[float, float, float] = (5.0, 5.0, 3.0)
+    max_rate_rad_s: Tuple[float, float, float] = (5.0, 5.0, 3.0)
 
     def __post_init__(self):
         object.__setattr__(self, 'kp_per_s', _vec3('attitude.kp_per_s', self.kp_per_s, 0.0, 100.0))
@@ -359,10 +554,10 @@ class RateLoopConfig:
     ``torque_limit_nm``; the integral part alone to ``integral_limit_nm``.
     """
 
-    kp_per_s: Tuple[float, float, float] = (10.0, 10.0, 6.0)
-    ki_per_s2: Tuple[float, float, float] = (8.0, 8.0, 3.0)
+    kp_per_s: Tuple[float, float, float] = (14.0, 14.0, 8.0)
+    ki_per_s2: Tuple[float, float, float] = (10.0, 10.0, 4.0)
     kd: Tuple[float, float, float] = (0.0, 0.0, 0.0)
-    torque_limit_nm: Tuple[float, float, float] = (0.006, 0.006, 0.01)
+    torque_limit_nm: Tuple[float, float, float] = (0.008, 0.008, 0.01)
     integral_limit_nm: Tuple[float, float, float] = (0.003, 0.004, 0.004)
 
     def __post_init__(self):
@@ -404,8 +599,8 @@ class HorizontalLoopConfig:
     """Horizontal: velocity setpoint = kp * position error (limited), PI on the velocity -> tilt."""
 
     kp_per_s: float = 0.8
-    velocity_kp_per_s: float = 1.5
-    velocity_ki_per_s2: float = 0.3
+    velocity_kp_per_s: float = 3.0
+    velocity_ki_per_s2: float = 0.5
     max_speed_mps: float = 1.0
     max_accel_mps2: float = 2.0
     integral_limit_mps2: float = 1.0
@@ -426,6 +621,7 @@ class ModeBehaviourConfig:
     """How the loops follow the flight mode (see FlightController.update)."""
 
     takeoff_height_m: float = 0.0
+    spin_up_hold_s: float = 0.1
     max_yaw_rate_setpoint_rad_s: float = 1.0
     setpoint_timeout_s: float = 0.5
     directional_approach: str = 'B'
@@ -433,9 +629,12 @@ class ModeBehaviourConfig:
     directional_blend_s: float = 1.5
     glide_pitch_rad: float = 0.0
     unallocated_threshold: float = 0.05
+    imu_timeout_s: float = 0.1
+    odometry_timeout_s: float = 0.3
 
     def __post_init__(self):
         check_range('modes.takeoff_height_m', self.takeoff_height_m, -10.0, 100.0)
+        check_range('modes.spin_up_hold_s', self.spin_up_hold_s, 0.0, 60.0)
         check_range('modes.max_yaw_rate_setpoint_rad_s', self.max_yaw_rate_setpoint_rad_s, 0.0, 20.0)
         check_range('modes.setpoint_timeout_s', self.setpoint_timeout_s, 1e-3, 3600.0)
         check_choice('modes.directional_approach', self.directional_approach, ('A', 'B'))
@@ -443,6 +642,8 @@ class ModeBehaviourConfig:
         check_range('modes.directional_blend_s', self.directional_blend_s, 0.0, 60.0)
         check_range('modes.glide_pitch_rad', self.glide_pitch_rad, -math.pi / 4, math.pi / 4)
         check_range('modes.unallocated_threshold', self.unallocated_threshold, 0.0, 1.0)
+        check_range('modes.imu_timeout_s', self.imu_timeout_s, 1e-3, 60.0)
+        check_range('modes.odometry_timeout_s', self.odometry_timeout_s, 1e-3, 60.0)
 
 
 @dataclass(frozen=True)
@@ -542,11 +743,10 @@ class FlightController:
     def __init__(self, config: Optional[FlightControlConfig] = None):
         self.config = config or FlightControlConfig()
         c = self.config.filter
-        w = c.window_for(None)
-        self._att = AttitudeAverage(w, c.max_window_s)
-        self._rate = CycleAverage(3, w, c.max_window_s)
-        self._pos = CycleAverage(3, w, c.max_window_s)
-        self._vel = CycleAverage(3, w, c.max_window_s)
+        self._att = AttitudeFilter(c)
+        self._rate = VectorFilter(3, c)
+        self._pos = VectorFilter(3, c)
+        self._vel = VectorFilter(3, c)
         self._axes = [RateAxis(), RateAxis(), RateAxis()]
         self._mode, self._target = IDLE, IDLE
         self._mode_t: Optional[float] = None
@@ -555,6 +755,8 @@ class FlightController:
         self._unalloc = np.zeros(4)
         self._unalloc_t: Optional[float] = None
         self._t: Optional[float] = None
+        self._imu_t: Optional[float] = None
+        self._odom_t: Optional[float] = None
         self._reset_setpoints()
         self._alt_int = 0.0
         self._hor_int = np.zeros(2)
@@ -571,6 +773,15 @@ class FlightController:
         self._att_sp: Optional[np.ndarray] = None
         self._att_sp_t: Optional[float] = None
 
+    def set_config(self, config: FlightControlConfig) -> None:
+        """New gains/limits; a different filter section rebuilds (and restarts) the filters."""
+        old = self.config
+        self.config = config
+        if config.filter != old.filter:
+            c = config.filter
+            self._att, self._rate = AttitudeFilter(c), VectorFilter(3, c)
+            self._pos, self._vel = VectorFilter(3, c), VectorFilter(3, c)
+
     def reset(self) -> None:
         """Forget the integrators, filters and setpoints (the flight mode is kept)."""
         for f in (self._att, self._rate, self._pos, self._vel):
@@ -581,6 +792,7 @@ class FlightController:
         self._hor_int = np.zeros(2)
         self._reset_setpoints()
         self._t = None
+        self._imu_t = self._odom_t = None
         self._was_active = False
 
     def reset_integrators(self) -> None:
@@ -593,12 +805,13 @@ class FlightController:
     def add_imu(self, t_s: float, orientation_xyzw: Sequence[float], angular_velocity_rad_s: Sequence[float]) -> None:
         t = check_time('imu.t_s', t_s)
         q = check_vector('imu.orientation', orientation_xyzw, 4, -1.0 - 1e-6, 1.0 + 1e-6, labels=('x', 'y', 'z', 'w'))
-        w = check_vector('imu.angular_velocity', angular_velocity_rad_s, 3, -100.0, 100.0, labels=('x', 'y', 'z'))
+        w = check_vector('imu.angular_velocity', angular_velocity_rad_s, 3, -1000.0, 1000.0, labels=('x', 'y', 'z'))
         if np.linalg.norm(q) < 0.5:
             raise ValueError(f'imu.orientation norm {np.linalg.norm(q):.3g} outside the allowed range [0.5, 1.5] '
                              '(not a unit quaternion)')
         self._att.add(t, q)
         self._rate.add(t, w)
+        self._imu_t = t
 
     def add_odometry(self, t_s: float, position_m: Sequence[float], velocity_world_mps: Sequence[float]) -> None:
         t = check_time('odom.t_s', t_s)
@@ -606,12 +819,18 @@ class FlightController:
         v = check_vector('odom.velocity', velocity_world_mps, 3, -100.0, 100.0, labels=('x', 'y', 'z'))
         self._pos.add(t, p)
         self._vel.add(t, v)
+        self._odom_t = t
 
     def set_flapping_frequency(self, t_s: float, frequency_hz: float, valid: bool = True) -> None:
         t = check_time('wing_sync.t_s', t_s)
         f = check_range('wing_sync.frequency_hz', frequency_hz, 0.0, 1000.0)
         if valid and f > 0.0:
             self._freq, self._freq_t = f, t
+            self._retune(self.config.filter.frequency_for(f))
+
+    def _retune(self, frequency_hz: float) -> None:
+        for flt in (self._att, self._rate, self._pos, self._vel):
+            flt.retune(frequency_hz)
 
     def set_unallocated(self, t_s: float, unallocated: Sequence[float]) -> None:
         """Part of the last demand the mixer could not produce [force_z, roll, pitch, yaw]."""
@@ -695,10 +914,14 @@ class FlightController:
     def flight_mode(self) -> Tuple[int, int]:
         return self._mode, self._target
 
-    def _window(self, t: float) -> float:
+    def _frequency(self, t: float) -> float:
+        """Flapping frequency the filters are tuned to (PLL's, or nominal when stale), Hz."""
         c = self.config.filter
         f = self._freq if (self._freq_t is not None and t - self._freq_t <= c.frequency_timeout_s) else None
-        return c.window_for(f)
+        return c.frequency_for(f)
+
+    def _window(self, t: float) -> float:
+        return self.config.filter.window_for(self._frequency(t))
 
     def filtered(self):
         """(attitude, rate, position, velocity) cycle averages (None until measured)."""
@@ -711,9 +934,12 @@ class FlightController:
         dt = 0.0 if self._t is None else min(t - self._t, 0.1)
         self._t = t
         win = self._window(t)
-        for f in (self._att, self._rate, self._pos, self._vel):
-            f.window_s = win
+        self._retune(self._frequency(t))
         q, w, p, v = self.filtered()
+        if self._imu_t is None or t - self._imu_t > c.modes.imu_timeout_s:
+            q = w = None
+        if self._odom_t is None or t - self._odom_t > c.modes.odometry_timeout_s:
+            p = v = None
         mode, target = self._mode, self._target
         flapping_target = target in FLAPPING
         glide = mode == GLIDE and target == GLIDE
@@ -757,7 +983,6 @@ class FlightController:
         hmode = 'off'
         thrust = 0.0
         if glide:
-            r, pch, _ = quat_to_euler(q)
             q_sp = quat_from_euler(0.0, c.modes.glide_pitch_rad, yaw_of(q)) if self._att_sp is None else self._att_sp
             hmode = 'attitude' if self._att_sp is not None else 'off'
         else:
@@ -804,6 +1029,12 @@ class FlightController:
                 sat.append(AXES[i])
         if glide:
             torque[2] = 0.0          # yaw is not an axis of the glide mixer
+        if self._in_spin_up(t):
+            # IDLE -> HOVER motor ramp: no moment demands (the blended IDLE model has a zero
+            # Jacobian, so the mixer over-corrects small moments by 1/sigma; see
+            # docs/flight_control.md); the attitude barely moves while the wings spin up from a
+            # stroke reversal.
+            torque[:] = 0.0
         state = 'glide' if glide else ('flying' if steady else 'spin_up')
         return self._output(t, True, (float(thrust), *map(float, torque)), q, w, p, v, q_sp, rate_sp, err, hmode,
                             win, tuple(sat), state)
@@ -819,6 +1050,10 @@ class FlightController:
             self._pos_sp = np.array([p[0], p[1], p[2] + self.config.modes.takeoff_height_m])
         if p is not None:
             self._z_ref = float(p[2])
+
+    def _in_spin_up(self, t: float) -> bool:
+        return (self._mode == IDLE and self._target in FLAPPING and self._mode_t is not None
+                and t - self._mode_t < self.config.modes.spin_up_hold_s)
 
     def _directional_b(self) -> float:
         """Weight (0..1) of the approach-B thrust axis: DIRECTIONAL with approach B, blended
@@ -921,3 +1156,104 @@ class FlightController:
                              tuple(float(x) for x in rate_sp), tuple(float(x) for x in err), tup(q), tup(w), tup(p),
                              tup(v), tuple(float(x) for x in pos_sp),
                              float(self._yaw_sp) if self._yaw_sp is not None else 0.0, hmode, float(win), sat, state)
+
+
+# ============================================================================ parameter table
+# The ROS parameters of attitude_controller: one per config field, 'section.field', with the
+# description (unit) and the range the node declares. Defaults are the dataclass defaults, so
+# the core, the descriptors and config/control_attitude.yaml cannot drift apart
+# (test/flight/test_attitude.py checks the YAML against this table).
+_SECTIONS = {'vehicle': VehicleConfig, 'filter': FilterConfig, 'attitude': AttitudeLoopConfig,
+             'rate': RateLoopConfig, 'altitude': AltitudeLoopConfig, 'horizontal': HorizontalLoopConfig,
+             'modes': ModeBehaviourConfig}
+_DEG = math.pi / 180.0
+_DESC = {
+    'vehicle.mass_kg': ('vehicle mass (Table I: 30 g), kg', 1e-3, 10.0),
+    'vehicle.inertia_kgm2': ('principal inertia [Ixx, Iyy, Izz] about the CoM, kg m^2', 1e-9, 1.0),
+    'vehicle.gravity_mps2': ('gravitational acceleration, m/s^2', 0.0, 20.0),
+    'filter.kind': ("'cycle_average' (mean over one flapping period), 'notch' (notches at k f) or 'none'",
+                    None, None, ('cycle_average', 'notch', 'none')),
+    'filter.nominal_frequency_hz': ('flapping frequency until wing_sync reports one, Hz', 0.5, 200.0),
+    'filter.min_frequency_hz': ('lowest flapping frequency the filters follow, Hz', 0.5, 100.0),
+    'filter.max_frequency_hz': ('highest flapping frequency the filters follow, Hz', 0.5, 200.0),
+    'filter.frequency_timeout_s': ('an older wing_sync frequency is replaced by the nominal one, s', 1e-3, 60.0),
+    'filter.notch_q': ("'notch': quality factor of each notch", 0.1, 50.0),
+    'filter.notch_harmonics': ("'notch': notches at f, 2f, ... n f", 1, 10),
+    'filter.lowpass_hz': ("extra first-order low-pass after the notches, Hz (0: off)", 0.0, 1000.0),
+    'filter.derivative_tau_s': ('low-pass of the rate derivative (D term), s (0: none)', 0.0, 1.0),
+    'attitude.kp_per_s': ('attitude loop gain [roll, pitch, yaw]: rate setpoint per rad of error, 1/s', 0.0, 100.0),
+    'attitude.max_rate_rad_s': ('rate setpoint limit [roll, pitch, yaw], rad/s', 0.0, 50.0),
+    'rate.kp_per_s': ('rate loop P [roll, pitch, yaw]: angular acceleration per rad/s of error, 1/s', 0.0, 1000.0),
+    'rate.ki_per_s2': ('rate loop I [roll, pitch, yaw], 1/s^2', 0.0, 1e4),
+    'rate.kd': ('rate loop D on the measured angular acceleration [roll, pitch, yaw], -', 0.0, 10.0),
+    'rate.torque_limit_nm': ('moment demand limit [roll, pitch, yaw], N m', 0.0, 1.0),
+    'rate.integral_limit_nm': ('limit of the integral part [roll, pitch, yaw], N m', 0.0, 1.0),
+    'altitude.kp_per_s': ('climb-rate setpoint per m of altitude error, 1/s', 0.0, 100.0),
+    'altitude.velocity_kp_per_s': ('vertical acceleration per m/s of climb-rate error, 1/s', 0.0, 100.0),
+    'altitude.velocity_ki_per_s2': ('integral of the climb-rate error (learns the thrust trim), 1/s^2', 0.0, 100.0),
+    'altitude.max_climb_mps': ('climb-rate limit, m/s', 0.0, 20.0),
+    'altitude.max_sink_mps': ('sink-rate limit, m/s', 0.0, 20.0),
+    'altitude.max_accel_mps2': ('vertical acceleration demand limit, m/s^2', 0.0, 50.0),
+    'altitude.integral_limit_mps2': ('limit of the altitude integral, m/s^2', 0.0, 50.0),
+    'altitude.thrust_min_n': ('lowest collective thrust demand, N', 0.0, 5.0),
+    'altitude.thrust_max_n': ('highest collective thrust demand, N', 0.0, 5.0),
+    'altitude.max_tilt_compensation_rad': ('thrust is divided by cos(tilt) up to this tilt, rad', 0.0, 80 * _DEG),
+    'horizontal.kp_per_s': ('velocity setpoint per m of position error, 1/s', 0.0, 100.0),
+    'horizontal.velocity_kp_per_s': ('horizontal acceleration per m/s of velocity error, 1/s', 0.0, 100.0),
+    'horizontal.velocity_ki_per_s2': ('integral of the velocity error, 1/s^2', 0.0, 100.0),
+    'horizontal.max_speed_mps': ('horizontal speed setpoint limit, m/s', 0.0, 50.0),
+    'horizontal.max_accel_mps2': ('horizontal acceleration demand limit, m/s^2', 0.0, 50.0),
+    'horizontal.integral_limit_mps2': ('limit of the horizontal integral, m/s^2', 0.0, 50.0),
+    'horizontal.max_tilt_rad': ('tilt limit of the attitude setpoint (also of control/attitude_setpoint), rad', 0.0, 60 * _DEG),
+    'modes.takeoff_height_m': ('take-off: hold this far above the altitude where control starts, m', -10.0, 100.0),
+    'modes.spin_up_hold_s': ('no moment demands this long after IDLE -> HOVER starts (mixer blend), s', 0.0, 60.0),
+    'modes.max_yaw_rate_setpoint_rad_s': ('largest yaw rate accepted on control/velocity_setpoint, rad/s', 0.0, 20.0),
+    'modes.setpoint_timeout_s': ('velocity / tilted attitude setpoints expire after this, s', 1e-3, 3600.0),
+    'modes.directional_approach': ("must match the mode manager's mixer.directional_approach", None, None, ('A', 'B')),
+    'modes.cruise_tilt_rad': ("must match the mode manager's mixer.cruise_tilt_rad, rad", 0.0, 85 * _DEG),
+    'modes.directional_blend_s': ("must match the mode manager's modes.directional_blend_s, s", 0.0, 60.0),
+    'modes.glide_pitch_rad': ('attitude setpoint pitch in GLIDE (REP-103: + nose down), rad', -math.pi / 4, math.pi / 4),
+    'modes.unallocated_threshold': ('unallocated moment (fraction of its limit) that stops the integral', 0.0, 1.0),
+    'modes.imu_timeout_s': ('no IMU sample for this long: no demand (the mode manager falls back), s', 1e-3, 60.0),
+    'modes.odometry_timeout_s': ('no odometry for this long: outer loops off (level, weight thrust), s', 1e-3, 60.0),
+}
+
+
+def attitude_controller_table():
+    """[(name, section, field, default (ROS type), description, lo, hi, choices)] for every field."""
+    rows = []
+    for sec, cls in _SECTIONS.items():
+        inst = cls()
+        for f in dataclasses.fields(cls):
+            name = f'{sec}.{f.name}'
+            d = _DESC[name]
+            desc, lo, hi = d[0], d[1], d[2]
+            choices = d[3] if len(d) > 3 else None
+            v = getattr(inst, f.name)
+            if isinstance(v, tuple):
+                v = [float(x) for x in v]
+            rows.append((name, sec, f.name, v, desc, lo, hi, choices))
+    return rows
+
+
+def flight_control_config(values: Dict[str, object]) -> FlightControlConfig:
+    """FlightControlConfig from flat 'section.field' values (missing ones: defaults).
+
+    Raises ValueError naming the parameter and its allowed range (the sections validate)."""
+    known = {r[0]: r for r in attitude_controller_table()}
+    unknown = sorted(set(values) - set(known))
+    if unknown:
+        raise ValueError(f'unknown flight-control parameter(s): {", ".join(unknown)}')
+    groups: Dict[str, Dict[str, object]] = {}
+    for name, (_, sec, fld, default, *_rest) in known.items():
+        v = values.get(name, default)
+        if isinstance(default, list):
+            v = tuple(float(x) for x in v)
+        elif isinstance(default, bool):
+            v = bool(v)
+        elif isinstance(default, int):
+            v = int(v)
+        elif isinstance(default, float):
+            v = float(v)
+        groups.setdefault(sec, {})[fld] = v
+    return FlightControlConfig(**{sec: cls(**groups[sec]) for sec, cls in _SECTIONS.items()})

@@ -32,7 +32,7 @@ from collections import deque
 from dataclasses import dataclass
 from typing import Deque, Optional, Tuple
 
-from .validation import check_choice, check_finite, check_positive, check_range, check_time
+from .validation import check_choice, check_positive, check_range, check_time
 
 DEG = math.pi / 180.0
 

@@ -28,7 +28,7 @@ from tiltwing_common.runtime import run_node
 
 from .config import DIHEDRAL_SERVO, dihedral_servo_config
 from .dihedral import DihedralServo, branch_from_phase, flap_angle_for_dihedral
-from .ros_util import Rejections, joint_samples, now_s, param_specs, stamp_s
+from .ros_util import Rejections, joint_samples, param_specs, stamp_s
 
 PI = math.pi
 NODE_PARAMS = [

@@ -21,7 +21,7 @@ origin until the transition completes; ``target_mode`` is where it is going.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import List, Optional, Tuple
 
 from .validation import check_range, check_time

@@ -183,11 +183,6 @@ class Plant:
         self._wind = v
 
     @property
-    def crank_rad(self):
-        """Crank angle psi of each wing (left, right), rad, unwrapped (cheap; no output build)."""
-        return (self._psi[0], self._psi[1])
-
-    @property
     def time_s(self) -> float:
         return self._k * self.dt_s
 
@@ -707,6 +702,7 @@ class Plant:
 
     @property
     def crank_rad(self):
+        """Crank angle psi of each wing (left, right), rad, unwrapped (cheap; no output build)."""
         return tuple(self._psi)
 
     def term_wrenches(self):

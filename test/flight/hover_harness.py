@@ -1,0 +1,351 @@
+"""Closed-loop free flight in pure Python: the node graph's cores against tiltwing_sim's Plant.
+
+The same pieces as the ROS graph, at the graph's rates, without DDS:
+
+* the plant (``plant_mode: free``) stepped at its own dt;
+* ``wings/joint_states`` at 500 Hz -> two ``PhaseEstimator`` (wing_sync), the synchroniser
+  trimming the motor demand at 250 Hz (wing_sync's control rate) -> motor command;
+* ``imu/data`` at 250 Hz and ``sim/odom`` at 100 Hz -> the flight controller's filters;
+  ``wing_sync/status`` at 50 Hz -> its averaging window;
+* the flight controller at 100 Hz -> wrench demand, handed to the mode manager's mode machine
+  and mixer on its next 100 Hz tick (one tick of transport latency, as between two nodes)
+  -> tilt command and motor demand; the unallocated wrench goes back to the controller.
+
+Deterministic: the plant's sensor noise is seeded and nothing else is random.
+"""
+from __future__ import annotations
+
+import math
+from collections import deque
+from dataclasses import dataclass, field
+from typing import Callable, Dict, List, Optional
+
+import numpy as np
+
+from tiltwing_control.attitude import (AttitudeAverage, CycleAverage, FlightControlConfig, FlightController,
+                                       attitude_error, quat_from_euler, quat_to_euler, quat_to_matrix, tilt_of, yaw_of)
+from tiltwing_control.mixers import HOVER, Mixer, MixerConfig, PolynomialUnitModel
+from tiltwing_control.modes import ModeConfig, ModeInputs, ModeMachine
+from tiltwing_control.pll import EstimatorConfig, PhaseEstimator, SyncConfig, WingSynchroniser
+
+from tiltwing_sim.params import SimParams
+from tiltwing_sim.plant import Plant
+
+#: Rates of the graph (config/sim.yaml, config/control.yaml).
+JOINT_RATE_HZ = 500.0
+SYNC_RATE_HZ = 250.0
+IMU_RATE_HZ = 250.0
+ODOM_RATE_HZ = 100.0
+STATUS_RATE_HZ = 50.0
+CONTROL_RATE_HZ = 100.0
+TRUTH_RATE_HZ = 1000.0     # ground truth sampling of the plant for the evaluation
+
+#: Sensor noise of the simulated robot in these runs (a MEMS gyro, a magnetic angle sensor).
+NOISE = {'imu_gyro_noise_rad_s': 0.02, 'joint_noise_rad': math.radians(0.5)}
+
+
+@dataclass
+class FlightLog:
+    t: List[float] = field(default_factory=list)
+    mode: List[int] = field(default_factory=list)
+    target: List[int] = field(default_factory=list)
+    locked: List[bool] = field(default_factory=list)
+    q_true: List[tuple] = field(default_factory=list)        # instantaneous plant attitude
+    q_true_avg: List[tuple] = field(default_factory=list)    # true attitude, one-period mean
+    q_avg: List[tuple] = field(default_factory=list)         # controller's cycle average
+    q_sp: List[tuple] = field(default_factory=list)
+    pos: List[tuple] = field(default_factory=list)           # instantaneous plant position
+    pos_true_avg: List[tuple] = field(default_factory=list)  # true position, one-period mean
+    pos_avg: List[tuple] = field(default_factory=list)
+    pos_sp: List[tuple] = field(default_factory=list)
+    yaw_sp: List[float] = field(default_factory=list)
+    wrench: List[tuple] = field(default_factory=list)
+    motor: List[tuple] = field(default_factory=list)
+    tilt: List[tuple] = field(default_factory=list)
+    unallocated: List[tuple] = field(default_factory=list)
+    freq: List[float] = field(default_factory=list)
+    state: List[str] = field(default_factory=list)
+    pitch_swing: List[float] = field(default_factory=list)   # peak-to-peak true pitch over the last cycle, rad
+
+    def arrays(self) -> Dict[str, np.ndarray]:
+        return {k: np.asarray(v) for k, v in self.__dict__.items()}
+
+
+_FITTED = {}
+
+
+def fitted_unit_model(dt_s: float = 5e-4, overrides: Optional[dict] = None) -> PolynomialUnitModel:
+    """The mixer's unit model fitted to the simulated rig's throttle sweep (docs/control.md:
+    "fit it to the rig data before flight"), as test/control/test_mixers_rig.py does: thrust
+    quadratic in throttle, lift centre and spanwise force from the same cycle means."""
+    key = (dt_s, tuple(sorted((overrides or {}).items())))
+    if key not in _FITTED:
+        from control.sim_harness import rig_mean_wrench
+        u = np.array([0.4, 0.55, 0.7, 0.85, 1.0])
+        w = [rig_mean_wrench([v, v], [0.0, 0.0], overrides={'dt_s': dt_s, **(overrides or {})}) for v in u]
+        fz = np.array([x[0, 2] for x in w])
+        ty = np.array([x[0, 4] for x in w])
+        fx = np.array([x[0, 0] for x in w])
+        unit = PolynomialUnitModel.fit(u, fz, ty, degree=2)
+        _FITTED[key] = PolynomialUnitModel(unit.thrust_coeffs_n, unit.lift_centre_m,
+                                            spanwise_force_per_thrust=float(fx @ fz / (fz @ fz)))
+    return _FITTED[key]
+
+
+class HoverSim:
+    """Plant + wing_sync + mode manager + flight controller, stepped at the plant dt."""
+
+    def __init__(self, controller_config: Optional[FlightControlConfig] = None,
+                 mixer_config: Optional[MixerConfig] = None, mode_config: Optional[ModeConfig] = None,
+                 sync_config: Optional[SyncConfig] = None,
+                 plant_overrides: Optional[dict] = None, initial_rpy_rad=(0.0, 0.0, 0.0),
+                 initial_position_m=(0.0, 0.0, 1.0), seed: int = 1, dt_s: float = 5e-4,
+                 crank_rad=(math.pi / 2, math.pi / 2), log_every: int = 1, noise: bool = True,
+                 sync_on: bool = True):
+        flat = {'plant_mode': 'free', 'dt_s': dt_s, 'seed': seed, **(NOISE if noise else {}), **(plant_overrides or {})}
+        self.plant = Plant(SimParams.from_flat(flat))
+        self.plant.reset(position_m=tuple(initial_position_m),
+                         orientation_xyzw=tuple(quat_from_euler(*initial_rpy_rad)), crank_rad=crank_rad)
+        self.dt = self.plant.dt_s
+        self.ctrl = FlightController(controller_config or FlightControlConfig())
+        self.est = [PhaseEstimator(EstimatorConfig()), PhaseEstimator(EstimatorConfig())]
+        self.sync = WingSynchroniser(sync_config or SyncConfig())
+        self.sync_on = sync_on
+        drive = {k: v for k, v in (plant_overrides or {}).items() if k.startswith('motor') or k == 'ideal_frequency_hz'}
+        self.mixer = Mixer(mixer_config or MixerConfig(unit=fitted_unit_model(self.dt, drive)))
+        self.mixer.reset([0.0, 0.0, 0.0, 0.0], 0.0)
+        self.modes = ModeMachine(mode_config or ModeConfig(), 0.0)
+        self.state = self.modes.update(0.0, ModeInputs(feedback_ok=False))
+        self.motor_cmd = [0.0, 0.0]
+        self.tilt_cmd = [0.0, 0.0]
+        self.demand = [0.0, 0.0]
+        self.sync_enabled = False
+        self.wrench = [0.0, 0.0, 0.0, 0.0]        # latest published by the controller
+        self.out = None
+        self.feedback = False
+        self.mixer_failures = 0
+        self.log = FlightLog()
+        self.log_every = max(1, int(log_every))
+        self._k = 0
+        self._ticks = 0
+        self._every = {name: max(1, round(1.0 / (rate * self.dt))) for name, rate in
+                       (('joint', JOINT_RATE_HZ), ('sync', SYNC_RATE_HZ), ('imu', IMU_RATE_HZ),
+                        ('odom', ODOM_RATE_HZ), ('status', STATUS_RATE_HZ), ('control', CONTROL_RATE_HZ),
+                        ('truth', TRUTH_RATE_HZ))}
+        # ground truth for the evaluation: one-period means of the true attitude and position
+        # (period from the true crank angles), independent of the controller's own filters
+        self.truth_att = AttitudeAverage(0.1, 0.5)
+        self.truth_pos = CycleAverage(3, 0.1, 0.5)
+        self._crank_hist = deque()
+        self._pitch_buf = deque()
+        self._pending_requests: List[tuple] = []
+
+    # ------------------------------------------------------------------ commands
+    @property
+    def t(self) -> float:
+        return self.plant.time_s
+
+    def request_mode(self, mode: int):
+        """Like a set_mode service call: answered at the next mode-manager tick."""
+        self._pending_requests.append(mode)
+
+    def run(self, duration_s: float, on_tick: Optional[Callable[['HoverSim'], None]] = None,
+            stop_when: Optional[Callable[['HoverSim'], bool]] = None) -> bool:
+        """Advance ``duration_s``; ``on_tick`` after every control tick; returns False if
+        ``stop_when`` (checked at the control ticks) ended the run early."""
+        n = int(round(duration_s / self.dt))
+        for _ in range(n):
+            self._step()
+            if self._k % self._every['control'] == 0:
+                if on_tick is not None:
+                    on_tick(self)
+                if stop_when is not None and stop_when(self):
+                    return False
+        return True
+
+    def true_tilt_deg(self) -> float:
+        """Tilt of the true cycle-averaged attitude from the vertical, deg."""
+        return math.degrees(tilt_of(self.truth_att.value()))
+
+    # ------------------------------------------------------------------ the graph
+    def _step(self):
+        p = self.plant
+        p.step(self.motor_cmd, self.tilt_cmd)
+        self._k += 1
+        k, t, ev = self._k, p.time_s, self._every
+        o = None
+
+        def out():
+            nonlocal o
+            if o is None:
+                o = p.output(detail=False)
+            return o
+        if k % ev['truth'] == 0:
+            # the true flapping period: time of the last full crank revolution (mean of both)
+            crank = float(np.mean(p.crank_rad))
+            self._crank_hist.append((t, crank))
+            while len(self._crank_hist) > 2 and self._crank_hist[1][1] <= crank - 2 * math.pi:
+                self._crank_hist.popleft()
+            t_old, c_old = self._crank_hist[0]
+            win = (t - t_old) if c_old <= crank - 2 * math.pi else 0.1
+            win = min(max(win, 0.02), 0.5)
+            self.truth_att.window_s = win
+            self.truth_pos.window_s = win
+            self.truth_att.add(t, out().orientation_xyzw)
+            self.truth_pos.add(t, out().position_m)
+            self._pitch_buf.append((t, quat_to_euler(out().orientation_xyzw)[1]))
+            while self._pitch_buf and self._pitch_buf[0][0] < t - win:
+                self._pitch_buf.popleft()
+        if k % ev['joint'] == 0:
+            for i in (0, 1):
+                self.est[i].update(t, float(out().flap_measured_rad[i]))
+            self.feedback = True
+        if k % ev['sync'] == 0 and self._ticks > 0:
+            el, er = self.est[0].estimate(t), self.est[1].estimate(t)
+            st = self.sync.update(t, el, er, self.demand, enabled=self.sync_enabled and self.sync_on)
+            self.motor_cmd = list(st.motor)
+        if k % ev['imu'] == 0:
+            self.ctrl.add_imu(t, out().orientation_xyzw, out().imu_angular_velocity_rad_s)
+        if k % ev['odom'] == 0:
+            self.ctrl.add_odometry(t, out().position_m, out().velocity_world_mps)
+        if k % ev['status'] == 0:
+            el, er = self.est[0].estimate(t), self.est[1].estimate(t)
+            self.ctrl.set_flapping_frequency(t, 0.5 * (el.frequency_hz + er.frequency_hz), el.valid and er.valid)
+        if k % ev['control'] == 0:
+            self._control(t, out())
+
+    def _control(self, t, o):
+        self._ticks += 1
+        # mode manager tick: requests, mode machine, mixer on the last received wrench
+        inputs = ModeInputs(feedback_ok=self.feedback, pll_locked=self.sync.locked and self.sync_enabled,
+                            wings_stopped=False)
+        for m in self._pending_requests:
+            self.modes.request(m, t, inputs)
+        self._pending_requests.clear()
+        st = self.modes.update(t, inputs)
+        self.state = st
+        try:
+            alloc = self.mixer.allocate(self.wrench, t, st.mix_from, st.mix_to, st.sigma)
+        except ValueError:             # as mode_manager: refuse, reset the mixer, keep the commands
+            self.mixer.reset()
+            self.mixer_failures += 1
+            return
+        self.tilt_cmd = list(alloc.tilt_rad)
+        self.demand = list(alloc.motor) if st.motor_owner == 'mixer' else [0.0, 0.0]
+        self.sync_enabled = st.sync_enabled
+        self.ctrl.set_unallocated(t, alloc.unallocated)
+        # flight_mode as the controller sees it (transient-local topic)
+        self.ctrl.set_flight_mode(t, st.mode, st.target_mode)
+        # flight controller tick: publishes the wrench the mixer uses on its next tick
+        out = self.ctrl.update(t)
+        self.out = out
+        self.wrench = list(out.wrench)
+        if self._ticks % self.log_every == 0:
+            L = self.log
+            L.t.append(t)
+            L.mode.append(st.mode)
+            L.target.append(st.target_mode)
+            L.locked.append(bool(self.sync.locked))
+            L.q_true.append(tuple(float(x) for x in o.orientation_xyzw))
+            L.q_true_avg.append(tuple(self.truth_att.value()))
+            L.pos_true_avg.append(tuple(self.truth_pos.value()))
+            L.q_avg.append(out.attitude if out.attitude is not None else (0.0, 0.0, 0.0, 1.0))
+            L.q_sp.append(out.attitude_setpoint)
+            L.pos.append(tuple(float(x) for x in o.position_m))
+            L.pos_avg.append(out.position_m if out.position_m is not None else (math.nan,) * 3)
+            L.pos_sp.append(out.position_setpoint_m)
+            L.yaw_sp.append(out.yaw_setpoint_rad)
+            L.wrench.append(out.wrench)
+            L.motor.append(tuple(self.motor_cmd))
+            L.tilt.append(tuple(self.tilt_cmd))
+            L.unallocated.append(tuple(alloc.unallocated))
+            L.freq.append(0.5 * (self.est[0].estimate(t).frequency_hz + self.est[1].estimate(t).frequency_hz))
+            L.state.append(out.state)
+            pb = [x[1] for x in self._pitch_buf]
+            L.pitch_swing.append(float(np.ptp(pb)) if pb else 0.0)
+
+
+@dataclass
+class HoverReport:
+    takeoff_s: float                 # HOVER reported (spin-up done and PLL locked)
+    window_s: tuple                  # evaluated interval (ends early if the flight diverged)
+    completed: bool                  # False: the cycle-averaged tilt passed 60 deg (run stopped)
+    max_tilt_error_deg: float        # cycle-averaged attitude vs setpoint, tilt part
+    max_attitude_error_deg: float    # cycle-averaged, full rotation incl. yaw
+    max_yaw_error_deg: float
+    max_altitude_error_m: float      # cycle-averaged altitude vs the setpoint
+    max_horizontal_error_m: float
+    intra_cycle_pitch_pp_deg: float  # median peak-to-peak pitch swing within a cycle
+    mean_motor: float                # hover trim throttle (mean command)
+    locked_fraction: float           # of the evaluated interval with the PLL locked
+
+
+def evaluate_hover(sim: HoverSim, t0: float, t1: float, completed: bool = True, yaw_sp_fn=None) -> HoverReport:
+    a = sim.log.arrays()
+    t = a['t']
+    hover = np.flatnonzero((a['mode'] == HOVER) & (a['target'] == HOVER))
+    takeoff = float(t[hover[0]]) if hover.size else math.inf
+    sel = (t >= t0) & (t <= t1)
+    if not np.any(sel):
+        nan = math.nan
+        return HoverReport(takeoff, (t0, t1), completed, nan, nan, nan, nan, nan, nan, nan, nan)
+    qavg, pavg = a['q_true_avg'], a['pos_true_avg']
+    tilt_err, att_err, yaw_err = [], [], []
+    for i in np.flatnonzero(sel):
+        qsp = a['q_sp'][i]
+        att_err.append(np.degrees(np.linalg.norm(attitude_error(qavg[i], qsp))))
+        r, rs = quat_to_matrix(qavg[i]), quat_to_matrix(qsp)
+        tilt_err.append(np.degrees(math.acos(max(-1.0, min(1.0, float(r[:, 2] @ rs[:, 2]))))))
+        ysp = a['yaw_sp'][i] if yaw_sp_fn is None else yaw_sp_fn(t[i])
+        yaw_err.append(abs(np.degrees(math.remainder(yaw_of(qavg[i]) - ysp, 2 * math.pi))))
+    alt = np.abs(pavg[sel, 2] - a['pos_sp'][sel, 2])
+    hor = np.linalg.norm(pavg[sel, :2] - a['pos_sp'][sel, :2], axis=1)
+    return HoverReport(takeoff, (float(t[sel][0]), float(t[sel][-1])), completed, float(max(tilt_err)),
+                       float(max(att_err)), float(max(yaw_err)), float(alt.max()), float(hor.max()),
+                       float(np.degrees(np.median(a['pitch_swing'][sel]))), float(a['motor'][sel].mean()),
+                       float(a['locked'][sel].mean()))
+
+
+# ----------------------------------------------------------------------------- the scenario
+#: The standard take-off (docs/flight_control.md): released at rest in mid-air 1 m up, small
+#: initial tilt, wings parked at the front stroke reversal; the mode manager's spin-up shortened
+#: to 0.2 s (a mid-air start cannot afford the 1 s default: the robot falls while the wings
+#: spin up), everything else from config/control.yaml and config/control_attitude.yaml.
+INITIAL_RPY_RAD = (math.radians(2.0), math.radians(-2.0), 0.0)
+SPIN_UP_S = 0.2
+DIVERGED_DEG = 60.0
+SETTLE_S = 2.0
+
+
+def controller_config_from_yaml() -> FlightControlConfig:
+    import yaml
+    from pathlib import Path
+    from tiltwing_control.attitude import flight_control_config
+    path = Path(__file__).resolve().parents[2] / 'config' / 'control_attitude.yaml'
+    params = yaml.safe_load(path.read_text())['/**/attitude_controller']['ros__parameters']
+    return flight_control_config({k: v for k, v in params.items() if '.' in k})
+
+
+def standard_take_off(seed: int = 1, **kw) -> HoverSim:
+    kw.setdefault('controller_config', controller_config_from_yaml())
+    kw.setdefault('mode_config', ModeConfig(spin_up_s=SPIN_UP_S))
+    kw.setdefault('initial_rpy_rad', INITIAL_RPY_RAD)
+    sim = HoverSim(seed=seed, **kw)
+    sim.request_mode(HOVER)
+    return sim
+
+
+def diverged(sim: HoverSim) -> bool:
+    return sim.t > 0.1 and sim.true_tilt_deg() > DIVERGED_DEG
+
+
+def fly_hover(hover_s: float, seed: int = 1, on_tick=None, **kw):
+    """Take off and hover ``hover_s`` after HOVER is reported (+ SETTLE_S), stopping early if
+    the cycle-averaged tilt passes DIVERGED_DEG. Returns (sim, report)."""
+    sim = standard_take_off(seed, **kw)
+    sim.run(SPIN_UP_S + 5.0, on_tick, stop_when=lambda s: diverged(s) or s.state.mode == HOVER)
+    if sim.state.mode != HOVER or diverged(sim):
+        return sim, evaluate_hover(sim, sim.t, sim.t, completed=False)
+    t0 = sim.t + SETTLE_S
+    ok = sim.run(SETTLE_S + hover_s, on_tick, stop_when=diverged)
+    return sim, evaluate_hover(sim, t0, sim.t, completed=ok)
