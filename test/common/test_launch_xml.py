@@ -58,12 +58,32 @@ def test_unsupported_or_wrong_files_fail_loudly(tmp_path, body, needle):
         launch_xml.load(f)
 
 
-def test_installed_launch_files_resolve():
-    """The project's own launch files load and name executables that exist."""
-    for pkg, name in (('tiltwing_sim', 'sim.launch.xml'), ('tiltwing_sim', 'rig_experiments.launch.xml')):
-        nodes = launch_xml.load(launch_xml.resolve(pkg, name))
-        assert nodes
-        for n in nodes:
-            assert Path(n.executable_path()).exists()
-            for f in n.params_files:
-                assert Path(f).is_file()
+@pytest.mark.parametrize('pkg, name, args', [
+    ('tiltwing_sim', 'sim.launch.xml', {}),
+    ('tiltwing_sim', 'rig_experiments.launch.xml', {'quick': 'true'}),
+    ('tiltwing_hal', 'hal.launch.xml', {'bus': 'i2c'}),
+    ('tiltwing_control', 'plant.launch.xml', {'plant': 'hal'}),
+    ('tiltwing_control', 'flight.launch.xml', {}),
+    ('tiltwing_control', 'flight.launch.xml', {'plant': 'hal', 'flight_control': 'true', 'namespace': 'r1'}),
+])
+def test_installed_launch_files_resolve(pkg, name, args):
+    """Every launch file the project installs loads, names executables that exist and
+    parameter files that exist, and uses nothing this reader would ignore."""
+    nodes = launch_xml.load(launch_xml.resolve(pkg, name), args)
+    assert nodes
+    for n in nodes:
+        assert Path(n.executable_path()).exists()
+        for f in n.params_files:
+            assert Path(f).is_file()
+    if args.get('namespace'):
+        assert all(n.namespace == '/r1' for n in nodes)
+
+
+def test_flight_graph_composition():
+    names = lambda **a: sorted(n.label for n in launch_xml.load(  # noqa: E731
+        launch_xml.resolve('tiltwing_control', 'flight.launch.xml'), a))
+    control = ['dihedral_servo', 'mode_manager', 'wing_sync']
+    assert names() == sorted(control + ['sim'])
+    assert names(plant='hal') == sorted(control + ['actuator_output', 'left_wing_angle_sensor',
+                                                   'right_wing_angle_sensor'])
+    assert 'attitude_controller' in names(flight_control='true')
