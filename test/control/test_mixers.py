@@ -357,3 +357,26 @@ def test_unit_model_validation_and_fit():
 def test_idle_model_keeps_everything_at_zero():
     a = mixer().allocate(_d(roll=0.01), None, IDLE)
     np.testing.assert_allclose(a.actuators, 0.0)
+
+
+def test_bounded_solver_survives_a_failing_svd(monkeypatch):
+    """An SVD that does not converge falls back to TRF, then to 'hold', never raises."""
+    import numpy as np
+    from tiltwing_control import mixers as m
+    real = m.lsq_linear
+    calls = []
+
+    def flaky(a, b, bounds, method):
+        calls.append(method)
+        if method == 'bvls':
+            raise np.linalg.LinAlgError('SVD did not converge')
+        return real(a, b, bounds=bounds, method=method)
+    monkeypatch.setattr(m, 'lsq_linear', flaky)
+    a, b = np.eye(2), np.array([0.5, 3.0])
+    x = m._bounded_lsq(a, b, np.array([-1.0, -1.0]), np.array([1.0, 1.0]))
+    assert calls == ['bvls', 'trf'] and x == pytest.approx([0.5, 1.0], abs=1e-6)
+
+    def broken(a, b, bounds, method):
+        raise np.linalg.LinAlgError('SVD did not converge')
+    monkeypatch.setattr(m, 'lsq_linear', broken)
+    assert list(m._bounded_lsq(a, b, np.array([-1.0, -1.0]), np.array([1.0, 1.0]))) == [0.0, 0.0]

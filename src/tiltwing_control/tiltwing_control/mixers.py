@@ -628,6 +628,20 @@ def _priority_levels(weights: np.ndarray):
     return levels
 
 
+def _bounded_lsq(a, b, lo, hi) -> np.ndarray:
+    """BVLS, falling back to TRF when its SVD fails to converge (seen on ill-conditioned
+    blends); if both fail, no change (the actuators hold) rather than an exception in a
+    control callback."""
+    for method in ('bvls', 'trf'):
+        try:
+            res = lsq_linear(a, b, bounds=(lo, hi), method=method)
+        except (np.linalg.LinAlgError, ValueError):
+            continue
+        if res.status >= 0 and np.all(np.isfinite(res.x)):
+            return res.x
+    return np.clip(np.zeros(a.shape[1]), lo, hi)
+
+
 def _lexicographic_step(jm, r, axis_w, levels, reg, to_trim, dlo, dhi, free):
     """One linearised, bounded, prioritised allocation step.
 
@@ -651,9 +665,8 @@ def _lexicographic_step(jm, r, axis_w, levels, reg, to_trim, dlo, dhi, free):
         rhs.append(reg * to_trim)
         a = np.vstack(rows)[:, fidx]
         b = np.concatenate(rhs)
-        res = lsq_linear(a, b, bounds=(dlo[fidx], dhi[fidx]), method='bvls')
         dx = np.zeros(n)
-        dx[fidx] = res.x
+        dx[fidx] = _bounded_lsq(a, b, dlo[fidx], dhi[fidx])
         pinned.append((lev, jm[lev] @ dx))
     return dx
 
