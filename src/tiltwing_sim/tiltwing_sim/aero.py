@@ -129,6 +129,8 @@ class BladeElementModel:
         assert np.shares_memory(self._b_four, buf) and np.shares_memory(self._b_mom, buf)
         # preallocated work arrays and their views (the hot path allocates nothing big)
         self._C = np.empty((2, 2, 2))
+        self._Cf = self._C.reshape(8)   # flat view for filling
+        assert np.shares_memory(self._Cf, self._C)
         self._X = np.empty((2, 2, n))
         self._dot, self._crs = self._X[:, 0], self._X[:, 1]
         self._aX = np.empty((2, 2, n))
@@ -163,17 +165,21 @@ class BladeElementModel:
 
     # -- hot path --------------------------------------------------------
     def evaluate(self, kin: Sequence[Sequence[float]]) -> List[List[float]]:
-        pre = []
-        coef = []
-        for (phidot, th, thd, aj, ai, ar, bj, bi) in kin:
-            st, ct = math.sin(th), math.cos(th)
-            et = bj - phidot
-            # dot = c.w and crs = c x w, both affine in r
-            d0, d1 = -st * aj - ct * ai, -st * et - ct * bi
-            x0, x1 = -st * ai + ct * aj, -st * bi + ct * et
-            coef += (d0, d1, x0, x1)
-            pre.append((st, ct, et, d0, d1, x0, x1))
-        self._C.flat[:] = coef
+        sin, cos = math.sin, math.cos
+        (phidot, th, thd, aj, ai, ar, bj, bi), k1 = kin
+        st, ct = sin(th), cos(th)
+        et = bj - phidot
+        # dot = c.w and crs = c x w, both affine in r
+        d0, d1 = -st * aj - ct * ai, -st * et - ct * bi
+        x0, x1 = -st * ai + ct * aj, -st * bi + ct * et
+        pre0 = (st, ct, et, d0, d1, x0, x1)
+        (phidot, th, thd, aj, ai, ar, bj, bi) = k1
+        st, ct = sin(th), cos(th)
+        et = bj - phidot
+        e0, e1 = -st * aj - ct * ai, -st * et - ct * bi
+        y0, y1 = -st * ai + ct * aj, -st * bi + ct * et
+        pre1 = (st, ct, et, e0, e1, y0, y1)
+        self._Cf[:] = (d0, d1, x0, x1, e0, e1, y0, y1)
         X = np.matmul(self._C, self._R1, out=self._X)     # (2 wings, [dot, crs], n)
         dot, crs = self._dot, self._crs
         wabs = np.hypot(dot, crs, out=self._b_w)           # row 1: |w|
@@ -194,9 +200,9 @@ class BladeElementModel:
             np.multiply(self._xcp3, X, out=self._F)             # [x dot, x crs]
         np.multiply(self._b_four, self._F4, out=self._b_mom)    # rows 5-8: moments about the LE
         sums = np.matmul(self._buf, self._W, out=self._sums).tolist()
-        raw = [(kin[0], pre[0], sums[0]), (kin[1], pre[1], sums[1])]
-        self.last_raw = raw
-        return [self._totals(*raw[0]), self._totals(*raw[1])]
+        s0, s1 = sums
+        self.last_raw = [(kin[0], pre0, s0), (k1, pre1, s1)]
+        return [self._totals(kin[0], pre0, s0), self._totals(k1, pre1, s1)]
 
     def _combine(self, sw):
         la, lb, da, db = self._aff
@@ -206,30 +212,55 @@ class BladeElementModel:
         return Q, P, (d0_, d1_), la * sw[5][0] + lb * sw[7][0], da * sw[6][0] + db * sw[8][0]
 
     def _totals(self, kin, pre, sw):
-        """Hot path: sum of the four terms (7 section loads) and the added mass per unit phiddot (7)."""
+        """Hot path: sum of the four terms (7 section loads) and the added mass per unit phiddot (7).
+
+        Same arithmetic as ``_combine`` + ``_added_mass`` (inlined for speed; ``expand`` uses those)."""
         phidot, th, thd, aj, ai, ar, bj, bi = kin
         st, ct, et, d0, d1, x0, x1 = pre
-        (Q0, Q1, Q2), (P0, P1, P2), (R0, R1), ML0, MD0 = self._combine(sw)
-        ks, c = self.ks, self.c
+        la, lb, da, db = self._aff
+        (l0, l1, l2), (R0, R1, d2_), (m0_, m1_, m2_), (e0_, e1_, e2_), _, s5, s6, s7, s8 = sw
+        c = self.c
         on_t, _, on_r, on_a = self.on
-        Ft = Fn = Rt = Rn = Mle = Fr = Cr = 0.0
+        Ft = Fn = Rt = Rn = Mle = 0.0
         if on_t:
+            ks = self.ks
+            Q0, Q1, Q2 = la * l0 + lb * m0_, la * l1 + lb * m1_, la * l2 + lb * m2_
+            P0, P1, P2 = da * R0 + db * e0_, da * R1 + db * e1_, da * d2_ + db * e2_
             Ft = ks * (aj * P0 + et * P1 - ai * Q0 - bi * Q1)
             Fn = ks * (ai * P0 + bi * P1 + aj * Q0 + et * Q1)
             Rt = ks * (aj * P1 + et * P2 - ai * Q1 - bi * Q2)
             Rn = ks * (ai * P1 + bi * P2 + aj * Q1 + et * Q2)
-            Mle = ks * c * (MD0 + ML0)
+            Mle = ks * c * ((da * s6[0] + db * s8[0]) + (la * s5[0] + lb * s7[0]))
         if on_r:
-            m0, m1 = self.kr * thd * R0, self.kr * thd * R1
+            kt = self.kr * thd
+            m0, m1 = kt * R0, kt * R1
             Ft += m0 * ct
             Fn -= m0 * st
             Rt += m1 * ct
             Rn -= m1 * st
             Mle += self.rot_frac * c * m0
         if not on_a:
-            return [Ft, Fn, Rt, Rn, Mle, Fr, Cr, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]
-        add, add1 = self._added_mass(kin, pre)
-        return [Ft + add[0], Fn + add[1], Rt + add[2], Rn + add[3], Mle + add[4], add[5], add[6]] + add1
+            return [Ft, Fn, Rt, Rn, Mle, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]
+        ma, S0, S1, S2 = self.ma, self.S0, self.S1, self.S2
+        ctp = ct * phidot * ar
+        f0 = ma * (thd * (d0 * S0 + d1 * S1) - ctp * S0)
+        g0 = ma * (thd * (d0 * S1 + d1 * S2) - ctp * S1)
+        mct = -ma * ct
+        f1, g1 = mct * S1, mct * S2
+        aFt, aFn, aFr = f0 * ct, -f0 * st, 0.0
+        aRt, aRn = g0 * ct, -g0 * st
+        if self.impulse:
+            xs0, xs1 = x0 * S0 + x1 * S1, x0 * S1 + x1 * S2
+            mt = ma * thd
+            fc0, fc1 = mt * xs0, mt * xs1
+            aFt -= st * fc0
+            aFn -= ct * fc0
+            aRt -= st * fc1
+            aRn -= ct * fc1
+            aFr = mct * phidot * xs0
+        hc = 0.5 * c
+        return [Ft + aFt, Fn + aFn, Rt + aRt, Rn + aRn, Mle + hc * f0, aFr, hc * aFr,
+                f1 * ct, -f1 * st, g1 * ct, -g1 * st, hc * f1, 0.0, 0.0]
 
     def _added_mass(self, kin, pre):
         phidot, th, thd, aj, ai, ar, bj, bi = kin

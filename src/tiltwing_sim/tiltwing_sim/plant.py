@@ -243,42 +243,48 @@ class Plant:
         if not (math.isfinite(u0) and math.isfinite(u1) and math.isfinite(b0) and math.isfinite(b1)):
             raise ValueError('non-finite command')
         lim = self._servo_lim
-        cmd = [max(-1.0, min(1.0, u0)), max(-1.0, min(1.0, u1))]
-        if cmd != self._cmd:
-            self._cmd = cmd
-            self._volts = [self._motors[0].voltage(cmd[0]), self._motors[1].voltage(cmd[1])]
-        self._tilt_cmd = [max(-lim, min(lim, b0)), max(-lim, min(lim, b1))]
+        c0 = -1.0 if u0 < -1.0 else (1.0 if u0 > 1.0 else u0)
+        c1 = -1.0 if u1 < -1.0 else (1.0 if u1 > 1.0 else u1)
+        cmd = self._cmd
+        if c0 != cmd[0] or c1 != cmd[1]:
+            cmd = self._cmd = [c0, c1]
+            self._volts = [self._motors[0].voltage(c0), self._motors[1].voltage(c1)]
+        tc = self._tilt_cmd = [max(-lim, min(lim, b0)), max(-lim, min(lim, b1))]
 
         # loads and geometry were evaluated for the current state at the end of the last step
         # and so were the accelerations (re-solved only if the command changed)
-        for k in (0, 1):
-            if self._sol_cmd[k] != self._cmd[k]:
-                self._sol[k] = self._solve_wing(k)
-        for k in (0, 1):
-            self._integrate_wing(k, self._sol[k], dt)
+        sol, sc = self._sol, self._sol_cmd
+        if sc[0] != c0:
+            sol[0] = self._solve_wing(0)
+        if sc[1] != c1:
+            sol[1] = self._solve_wing(1)
+        self._integrate_wing(0, sol[0], dt)
+        self._integrate_wing(1, sol[1], dt)
         # tilt servo: rate-limited move toward the setpoint (after the wings used beta)
-        beta, tc = self._beta, self._tilt_cmd
-        if beta != tc or self._betad[0] != 0.0 or self._betad[1] != 0.0:
+        beta, betad = self._beta, self._betad
+        if beta != tc or betad[0] != 0.0 or betad[1] != 0.0:
             mx = self._servo_rate * dt
             for k in (0, 1):
                 d = max(-mx, min(mx, tc[k] - beta[k]))
                 beta[k] += d
-                self._betad[k] = d / dt
+                betad[k] = d / dt
         self._joint_trig()
         if self._free:
             self._advance_body(dt)
         self._k += 1
         self._eval_loads()
-        self._sol = [self._solve_wing(0), self._solve_wing(1)]
-        self._sol_cmd = list(self._cmd)
-        for k in (0, 1):
-            if self._pending[k] is not None:
-                tau, inc = self._pending[k]
-                self._pending[k] = None
-                da = self._sol[k][0] - inc
-                r = (1.0 - tau) * dt
-                self._psid[k] += da * r
-                self._psi[k] += 0.5 * da * r * r
+        sol = self._sol = [self._solve_wing(0), self._solve_wing(1)]
+        self._sol_cmd = [c0, c1]
+        pending = self._pending
+        if pending[0] is not None or pending[1] is not None:
+            for k in (0, 1):
+                if pending[k] is not None:
+                    tau, inc = pending[k]
+                    pending[k] = None
+                    da = sol[k][0] - inc
+                    r = (1.0 - tau) * dt
+                    self._psid[k] += da * r
+                    self._psi[k] += 0.5 * da * r * r
         return self._k * dt
 
     def _joint_trig(self):
@@ -556,11 +562,12 @@ class Plant:
             return (0.0, 0.0, 0.0), (0.0, 0.0, 0.0)
         m, rb, hc, K, Ip, mR2, h = self._m_w, self._rbar, self._half_c, self._K, self._Ip, self._mR2, self._h
         px = py = pz = hx = hy = hz = 0.0
+        trig, psids, thds, os_ = self._trig, self._psid, self._thd, self._o
         for k in (0, 1):
             sg = _SIDE[k]
-            sp, cp, phi, sf, cf, cb, sb, st, ct = self._trig[k]
-            phid = h * cp * self._psid[k]
-            thd = self._thd[k]
+            sp, cp, phi, sf, cf, cb, sb, st, ct = trig[k]
+            phid = h * cp * psids[k]
+            thd = thds[k]
             # basis (e_r, e_phi, z) components; H flips with the basis handedness
             pr, pf, pz_ = m * hc * st * phid, m * (rb * phid - hc * ct * thd), m * hc * st * thd
             Hr = -sg * (K * ct * phid - Ip * thd)
@@ -571,7 +578,7 @@ class Plant:
             pBx, pBy, pBz = -sg * (cb * y - sb * pz_), sg * x, sb * y + cb * pz_
             x, y = Hr * cf - Hf * sf, -sg * (Hr * sf + Hf * cf)
             HBx, HBy, HBz = -sg * (cb * y - sb * Hz), sg * x, sb * y + cb * Hz
-            oy, oz = self._o[k][1], self._o[k][2]
+            _, oy, oz = os_[k]
             px += pBx
             py += pBy
             pz += pBz
