@@ -13,9 +13,9 @@ SPECS = [ParamSpec('rate_hz', 100.0, 'rate, Hz', 1.0, 1000.0),
 
 
 @pytest.fixture
-def ctx():
+def ctx(ros_domain):
     c = rclpy.Context()
-    rclpy.init(context=c, domain_id=0)
+    rclpy.init(context=c, domain_id=ros_domain)  # a private domain, like every DDS test
     yield c
     rclpy.try_shutdown(context=c)
 
