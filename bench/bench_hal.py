@@ -19,7 +19,6 @@ ended by the bench.
 """
 
 import argparse
-import fcntl
 import math
 import os
 import statistics
@@ -114,19 +113,6 @@ def core_loop(seconds):
 
 
 # ---- 3 ---------------------------------------------------------------------------------
-def free_domain():
-    lock_dir = Path('/tmp/tiltwing-ros-domains')
-    lock_dir.mkdir(exist_ok=True)
-    for d in range(160, 230):
-        f = open(lock_dir / f'{d}.lock', 'w')
-        try:
-            fcntl.flock(f, fcntl.LOCK_EX | fcntl.LOCK_NB)
-            return d, f
-        except OSError:
-            f.close()
-    raise SystemExit('no free ROS domain id')
-
-
 def node_rates(seconds, configs):
     section('3. wing_angle_sensor nodes as processes (both wings), received wings/joint_states')
     try:
@@ -141,7 +127,9 @@ def node_rates(seconds, configs):
     except ImportError as exc:
         print(f'  skipped: ROS environment not set up ({exc}); source scripts/setup.sh first')
         return
-    domain, lock = free_domain()
+    from tiltwing_common.processes import private_domain
+    domain_cm = private_domain(160, 230)  # outside the tests' range
+    domain = domain_cm.__enter__()
     exe = f"{get_package_prefix('tiltwing_hal')}/lib/tiltwing_hal/wing_angle_sensor"
     cfg_file = f"{get_package_share_directory('tiltwing_hal')}/config/hal_wing_angle_sensor.yaml"
     share = get_package_share_directory('tiltwing_hal')
@@ -194,7 +182,7 @@ def node_rates(seconds, configs):
                   f"{js['p99_us']:7.1f} {js['max_us']:7.0f} {js['gaps_over_2T']:7d}   node: "
                   f"{d.get('achieved_rate_hz', '?')} Hz, p99 {d.get('interval_jitter_p99_us', '?')} µs, "
                   f"missed ticks {d.get('missed_ticks', '?')}, published {d.get('published', '?')}")
-    lock.close()
+    domain_cm.__exit__(None, None, None)
 
 
 # ---- 4 ---------------------------------------------------------------------------------

@@ -67,11 +67,15 @@ def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument('--seconds', type=float, default=10.0, help='wall-clock measurement window')
     ap.add_argument('--plant-mode', default='free', choices=('free', 'rig'))
-    ap.add_argument('--domain', type=int, default=97)
     a = ap.parse_args()
     from tiltwing_common import launch_xml
-    from tiltwing_common.processes import ProcessGroup
-    env = {'ROS_DOMAIN_ID': str(a.domain), 'ROS_AUTOMATIC_DISCOVERY_RANGE': 'LOCALHOST'}
+    from tiltwing_common.processes import ProcessGroup, private_domain
+    with private_domain(160, 230) as domain:
+        run(a, launch_xml, ProcessGroup, domain)
+
+
+def run(a, launch_xml, ProcessGroup, domain):
+    env = {'ROS_DOMAIN_ID': str(domain), 'ROS_AUTOMATIC_DISCOVERY_RANGE': 'LOCALHOST'}
     nodes = launch_xml.load(launch_xml.resolve('tiltwing_sim', 'sim.launch.xml'),
                             {'plant_mode': a.plant_mode, 'real_time_factor': '0.0'})
     with tempfile.TemporaryDirectory() as logs, ProcessGroup(env=env, log_dir=logs) as group:

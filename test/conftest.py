@@ -5,43 +5,23 @@ file, so concurrent test runs on one machine never share one) and loopback-only
 discovery. Processes are started from the packages' launch files through
 tiltwing_common.launch_xml, i.e. from the same files `ros2 launch` uses.
 """
-import fcntl
 import os
-from pathlib import Path
 
 import pytest
 
 from rostest_util import RosGraph
+from tiltwing_common.processes import private_domain
 
 os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
 os.environ.pop('ROS_STATIC_PEERS', None)
 
-_LOCK_DIR = Path('/tmp/tiltwing-ros-domains')
-
-
-def _domain_lock():
-    """Generator: yields a free domain id while holding its lock; closing it releases it."""
-    _LOCK_DIR.mkdir(exist_ok=True)
-    for domain in range(1, 102):
-        f = open(_LOCK_DIR / f'{domain}.lock', 'w')
-        try:
-            fcntl.flock(f, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except OSError:
-            f.close()
-            continue
-        try:
-            yield domain
-        finally:
-            fcntl.flock(f, fcntl.LOCK_UN)
-            f.close()
-        return
-    pytest.fail('no free ROS domain id (1..101) on this machine')
 
 
 @pytest.fixture
 def ros_domain():
     """A ROS_DOMAIN_ID no other test (in this or another run) holds; released afterwards."""
-    yield from _domain_lock()
+    with private_domain() as domain:
+        yield domain
 
 
 @pytest.fixture
@@ -62,8 +42,8 @@ def ros_graph_factory(tmp_path):
     @contextlib.contextmanager
     def make():
         counter[0] += 1
-        domain_cm = _domain_lock()
-        domain = next(domain_cm)
+        domain_cm = private_domain()
+        domain = domain_cm.__enter__()
         log_dir = tmp_path / f'graph{counter[0]}'
         log_dir.mkdir()
         graph = RosGraph(domain, log_dir)
@@ -71,5 +51,5 @@ def ros_graph_factory(tmp_path):
             yield graph
         finally:
             graph.close()
-            domain_cm.close()
+            domain_cm.__exit__(None, None, None)
     return make

@@ -4,6 +4,8 @@ Children are started with the caller's environment plus overrides; on the PyPI-w
 install they must run under the same venv interpreter (its bootstrapper guard variable
 is inherited), which `NodeAction.command(sys.executable)` arranges.
 """
+import contextlib
+import fcntl
 import os
 import signal
 import subprocess
@@ -11,6 +13,32 @@ import sys
 import threading
 import time
 from typing import Dict, List, Optional
+
+
+DOMAIN_LOCK_DIR = '/tmp/tiltwing-ros-domains'
+
+
+@contextlib.contextmanager
+def private_domain(first: int = 1, last: int = 101):
+    """Hold a ROS_DOMAIN_ID no other holder on this machine has (a lock file per id).
+
+    Tests, benchmarks and concurrent runs each take their own, so their graphs never meet.
+    """
+    os.makedirs(DOMAIN_LOCK_DIR, exist_ok=True)
+    for domain in range(first, last + 1):
+        f = open(os.path.join(DOMAIN_LOCK_DIR, f'{domain}.lock'), 'w')
+        try:
+            fcntl.flock(f, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError:
+            f.close()
+            continue
+        try:
+            yield domain
+        finally:
+            fcntl.flock(f, fcntl.LOCK_UN)
+            f.close()
+        return
+    raise RuntimeError(f'no free ROS domain id in {first}..{last} on this machine')
 
 
 def _die_with_parent():
