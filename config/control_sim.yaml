@@ -3,5 +3,3 @@
 /**:
   ros__parameters:
     use_sim_time: true   # the simulator publishes /clock
-    # The per-unit thrust model fitted to the simulated rig's throttle sweep (docs/control.md;
-    # control.yaml keeps the paper's measured rig, which is what the hardware is closer to).
