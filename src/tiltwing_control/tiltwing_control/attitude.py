@@ -231,7 +231,7 @@ class CycleAverage:
             h = b - a
             # integral over [lo, b] of the linear interpolant: weights on x_{i-1} and x_i
             # x(s) = x_{i-1} + (x_i - x_{i-1}) (s - a) / h
-            u0, u1 = (lo - a) / h, 1.0
+            u0 = (lo - a) / h
             # int_{u0}^{1} (1-u) du and int_{u0}^{1} u du, times h
             w[i - 1] += h * (0.5 * (1 - u0) ** 2)
             w[i] += h * (0.5 * (1 - u0 * u0))
@@ -459,6 +459,12 @@ class AttitudeFilter:
 
 
 # ============================================================================ configuration
+def _check_ranges(section: str, cfg, ranges) -> None:
+    """ValueError naming `section.field` for the first field outside its (lo, hi) range."""
+    for name, lo, hi in ranges:
+        check_range(f'{section}.{name}', getattr(cfg, name), lo, hi)
+
+
 def _vec3(name: str, v, lo: float, hi: float) -> Tuple[float, float, float]:
     arr = check_vector(name, v, 3, lo, hi, labels=AXES)
     return tuple(float(x) for x in arr)
@@ -582,16 +588,11 @@ class AltitudeLoopConfig:
     max_tilt_compensation_rad: float = math.radians(45.0)
 
     def __post_init__(self):
-        check_range('altitude.kp_per_s', self.kp_per_s, 0.0, 100.0)
-        check_range('altitude.velocity_kp_per_s', self.velocity_kp_per_s, 0.0, 100.0)
-        check_range('altitude.velocity_ki_per_s2', self.velocity_ki_per_s2, 0.0, 100.0)
-        check_range('altitude.max_climb_mps', self.max_climb_mps, 0.0, 20.0)
-        check_range('altitude.max_sink_mps', self.max_sink_mps, 0.0, 20.0)
-        check_range('altitude.max_accel_mps2', self.max_accel_mps2, 0.0, 50.0)
-        check_range('altitude.integral_limit_mps2', self.integral_limit_mps2, 0.0, 50.0)
-        check_range('altitude.thrust_min_n', self.thrust_min_n, 0.0, 5.0)
-        check_range('altitude.thrust_max_n', self.thrust_max_n, self.thrust_min_n, 5.0)
-        check_range('altitude.max_tilt_compensation_rad', self.max_tilt_compensation_rad, 0.0, math.radians(80.0))
+        _check_ranges('altitude', self, (
+            ('kp_per_s', 0.0, 100.0), ('velocity_kp_per_s', 0.0, 100.0), ('velocity_ki_per_s2', 0.0, 100.0),
+            ('max_climb_mps', 0.0, 20.0), ('max_sink_mps', 0.0, 20.0), ('max_accel_mps2', 0.0, 50.0),
+            ('integral_limit_mps2', 0.0, 50.0), ('thrust_min_n', 0.0, 5.0),
+            ('thrust_max_n', self.thrust_min_n, 5.0), ('max_tilt_compensation_rad', 0.0, math.radians(80.0))))
 
 
 @dataclass(frozen=True)
@@ -607,13 +608,10 @@ class HorizontalLoopConfig:
     max_tilt_rad: float = math.radians(15.0)
 
     def __post_init__(self):
-        check_range('horizontal.kp_per_s', self.kp_per_s, 0.0, 100.0)
-        check_range('horizontal.velocity_kp_per_s', self.velocity_kp_per_s, 0.0, 100.0)
-        check_range('horizontal.velocity_ki_per_s2', self.velocity_ki_per_s2, 0.0, 100.0)
-        check_range('horizontal.max_speed_mps', self.max_speed_mps, 0.0, 50.0)
-        check_range('horizontal.max_accel_mps2', self.max_accel_mps2, 0.0, 50.0)
-        check_range('horizontal.integral_limit_mps2', self.integral_limit_mps2, 0.0, 50.0)
-        check_range('horizontal.max_tilt_rad', self.max_tilt_rad, 0.0, math.radians(60.0))
+        _check_ranges('horizontal', self, (
+            ('kp_per_s', 0.0, 100.0), ('velocity_kp_per_s', 0.0, 100.0), ('velocity_ki_per_s2', 0.0, 100.0),
+            ('max_speed_mps', 0.0, 50.0), ('max_accel_mps2', 0.0, 50.0), ('integral_limit_mps2', 0.0, 50.0),
+            ('max_tilt_rad', 0.0, math.radians(60.0))))
 
 
 @dataclass(frozen=True)
@@ -633,17 +631,13 @@ class ModeBehaviourConfig:
     odometry_timeout_s: float = 0.3
 
     def __post_init__(self):
-        check_range('modes.takeoff_height_m', self.takeoff_height_m, -10.0, 100.0)
-        check_range('modes.spin_up_hold_s', self.spin_up_hold_s, 0.0, 60.0)
-        check_range('modes.max_yaw_rate_setpoint_rad_s', self.max_yaw_rate_setpoint_rad_s, 0.0, 20.0)
-        check_range('modes.setpoint_timeout_s', self.setpoint_timeout_s, 1e-3, 3600.0)
         check_choice('modes.directional_approach', self.directional_approach, ('A', 'B'))
-        check_range('modes.cruise_tilt_rad', self.cruise_tilt_rad, 0.0, math.radians(85.0))
-        check_range('modes.directional_blend_s', self.directional_blend_s, 0.0, 60.0)
-        check_range('modes.glide_pitch_rad', self.glide_pitch_rad, -math.pi / 4, math.pi / 4)
-        check_range('modes.unallocated_threshold', self.unallocated_threshold, 0.0, 1.0)
-        check_range('modes.imu_timeout_s', self.imu_timeout_s, 1e-3, 60.0)
-        check_range('modes.odometry_timeout_s', self.odometry_timeout_s, 1e-3, 60.0)
+        _check_ranges('modes', self, (
+            ('takeoff_height_m', -10.0, 100.0), ('spin_up_hold_s', 0.0, 60.0),
+            ('max_yaw_rate_setpoint_rad_s', 0.0, 20.0), ('setpoint_timeout_s', 1e-3, 3600.0),
+            ('cruise_tilt_rad', 0.0, math.radians(85.0)), ('directional_blend_s', 0.0, 60.0),
+            ('glide_pitch_rad', -math.pi / 4, math.pi / 4), ('unallocated_threshold', 0.0, 1.0),
+            ('imu_timeout_s', 1e-3, 60.0), ('odometry_timeout_s', 1e-3, 60.0)))
 
 
 @dataclass(frozen=True)
