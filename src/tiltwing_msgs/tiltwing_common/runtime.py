@@ -3,6 +3,7 @@
 The PyPI rclpy build aborts a process that exits while an executor or a spin thread is
 still alive, so every node's `main()` and every client goes through these helpers.
 """
+import os
 import signal
 import sys
 import threading
@@ -12,16 +13,45 @@ import rclpy
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 
-from .params import ParameterError
+from .params import ParameterError, check_params_files
+
+
+#: Discovery range a node of this stack uses when the environment does not choose one.
+DEFAULT_DISCOVERY_RANGE = 'LOCALHOST'
+
+
+def localhost_by_default(environ=None) -> str:
+    """Keep the graph on this host unless the user asked otherwise; returns the range used.
+
+    Jazzy's own default is SUBNET (every host on the LAN discovers the robot). An unset or
+    empty ROS_AUTOMATIC_DISCOVERY_RANGE becomes LOCALHOST here, so `ros2 run`, `ros2
+    launch` and the wheel-world launcher all give a host-only graph; a multi-machine setup
+    sets ROS_AUTOMATIC_DISCOVERY_RANGE=SUBNET (or SYSTEM_DEFAULT, or OFF plus
+    ROS_STATIC_PEERS) explicitly (docs/safety.md).
+    """
+    env = os.environ if environ is None else environ
+    if not env.get('ROS_AUTOMATIC_DISCOVERY_RANGE'):
+        env['ROS_AUTOMATIC_DISCOVERY_RANGE'] = DEFAULT_DISCOVERY_RANGE
+    return env['ROS_AUTOMATIC_DISCOVERY_RANGE']
 
 
 def run_node(factory: Callable[[], Node], args: Optional[list] = None) -> int:
     """Init rclpy, build the node, spin until SIGINT/SIGTERM, shut down cleanly.
 
     Returns the process exit code: 0 on a clean shutdown, 2 on a parameter error (the
-    message names the key and the allowed range).
+    message names the key and the allowed range) or an unreadable parameter file (the
+    message names the file and, for a YAML syntax error, the line).
     """
-    rclpy.init(args=args)
+    localhost_by_default()
+    reason = check_params_files(sys.argv if args is None else args)
+    if reason:
+        print(f'error: {reason}', file=sys.stderr)
+        return 2
+    try:
+        rclpy.init(args=args)
+    except Exception as exc:  # noqa: BLE001 - rcl's parser errors arrive as RCLError
+        print(f'error: ROS arguments refused: {exc}', file=sys.stderr)
+        return 2
     executor = SingleThreadedExecutor()
     node = None
     code = 0

@@ -1,0 +1,32 @@
+"""The stack keeps its graph on this host unless the user chose a discovery range."""
+import os
+import subprocess
+import sys
+
+import pytest
+
+from tiltwing_common.runtime import localhost_by_default
+
+
+@pytest.mark.parametrize('given, expected', [(None, 'LOCALHOST'), ('', 'LOCALHOST'),
+                                             ('SUBNET', 'SUBNET'), ('OFF', 'OFF')])
+def test_unset_range_becomes_localhost_a_chosen_one_is_kept(given, expected):
+    env = {} if given is None else {'ROS_AUTOMATIC_DISCOVERY_RANGE': given}
+    assert localhost_by_default(env) == expected
+    assert env['ROS_AUTOMATIC_DISCOVERY_RANGE'] == expected
+
+
+def test_a_node_process_started_without_the_variable_runs_localhost(ros_domain):
+    # A real node entry point (bad parameters make it exit right after the default is
+    # applied): the range must be set in its environment before rclpy.init.
+    code = ('import os, sys\n'
+            'from tiltwing_common import runtime\n'
+            'def factory():\n'
+            '    print("RANGE=" + os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"]); sys.stdout.flush()\n'
+            '    raise runtime.ParameterError("stop here")\n'
+            'sys.exit(runtime.run_node(factory, args=[]))\n')
+    env = {k: v for k, v in os.environ.items() if k != 'ROS_AUTOMATIC_DISCOVERY_RANGE'}
+    env['ROS_DOMAIN_ID'] = str(ros_domain)
+    r = subprocess.run([sys.executable, '-c', code], env=env, capture_output=True, text=True, timeout=60)
+    assert 'RANGE=LOCALHOST' in r.stdout, r.stdout + r.stderr
+    assert r.returncode == 2 and 'stop here' in r.stderr
