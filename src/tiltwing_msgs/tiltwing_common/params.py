@@ -6,9 +6,11 @@ description with its unit, a range (numbers) or a set of choices (strings) that
 files in config/) and on every later `ros2 param set`, which is refused with a reason.
 """
 from dataclasses import dataclass
+import difflib
 import math
+import re
 import sys
-from typing import Any, Callable, Dict, Optional, Sequence
+from typing import Any, Callable, Dict, List, Optional, Sequence
 
 from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
                                 SetParametersResult)
@@ -77,18 +79,110 @@ class ParameterError(RuntimeError):
     """A parameter given at start-up (YAML file or command line) is invalid."""
 
 
+def params_files(argv: Optional[Sequence[str]] = None) -> List[str]:
+    """The `--params-file` arguments of a command line (default: this process's)."""
+    argv = list(sys.argv if argv is None else argv)
+    return [argv[i + 1] for i, a in enumerate(argv[:-1]) if a == '--params-file']
+
+
 def _params_files() -> str:
-    files = [sys.argv[i + 1] for i, a in enumerate(sys.argv[:-1]) if a == '--params-file']
+    files = params_files()
     return ', '.join(files) if files else 'the command line'
 
 
+def check_params_files(argv: Optional[Sequence[str]] = None) -> Optional[str]:
+    """None if every `--params-file` reads as a ROS parameter file, else why not.
+
+    rcl's own parser refuses a malformed file too, but only with a traceback from
+    rclpy.init naming its C source; this names the file, the line and the section.
+    """
+    import yaml
+    for path in params_files(argv):
+        try:
+            with open(path, encoding='utf-8') as f:
+                doc = yaml.safe_load(f)
+        except OSError as exc:
+            return f"parameter file '{path}': cannot be read ({exc.strerror})"
+        except yaml.YAMLError as exc:
+            mark = getattr(exc, 'problem_mark', None)
+            where = f' at line {mark.line + 1}, column {mark.column + 1}' if mark else ''
+            problem = getattr(exc, 'problem', None) or str(exc)
+            return f"parameter file '{path}': malformed YAML{where}: {problem}"
+        if not isinstance(doc, dict):
+            return (f"parameter file '{path}': expected a mapping of node names "
+                    f"('<node>: {{ros__parameters: {{...}}}}'), got {type(doc).__name__}")
+        for section, body in doc.items():
+            if not isinstance(body, dict) or not isinstance(body.get('ros__parameters'), dict):
+                return (f"parameter file '{path}': section '{section}' needs a "
+                        f"'ros__parameters' mapping")
+    return None
+
+
+def _section_matches(section: str, fqn: str) -> bool:
+    """rcl's node-name matching of a parameter-file section: `/**`, `*`, relative names."""
+    pat = section if section.startswith('/') else '/' + section
+    rx = ''
+    i = 0
+    while i < len(pat):
+        if pat.startswith('/**', i):
+            rx += '(/.*)?'
+            i += 3
+        elif pat[i] == '*':
+            rx += '[^/]*'
+            i += 1
+        else:
+            rx += re.escape(pat[i])
+            i += 1
+    return re.fullmatch(rx, fqn) is not None
+
+
+def _flat(d: dict, prefix: str = '') -> Dict[str, Any]:
+    out = {}
+    for k, v in d.items():
+        if isinstance(v, dict):
+            out.update(_flat(v, f'{prefix}{k}.'))
+        else:
+            out[f'{prefix}{k}'] = v
+    return out
+
+
+def source_of(key: str, fqn: str, argv: Optional[Sequence[str]] = None) -> str:
+    """Where the start-up value of `key` for node `fqn` came from: the command line
+    (`-p key:=...`, which wins) or the last parameter file that sets it (rcl's order)."""
+    import yaml
+    argv = list(sys.argv if argv is None else argv)
+    if any(a in ('-p', '--param') and b.startswith(f'{key}:=') for a, b in zip(argv, argv[1:])):
+        return 'the command line'
+    found = None
+    for path in params_files(argv):
+        try:
+            with open(path, encoding='utf-8') as f:
+                doc = yaml.safe_load(f) or {}
+        except (OSError, yaml.YAMLError):
+            continue
+        for section, body in (doc.items() if isinstance(doc, dict) else ()):
+            if isinstance(body, dict) and isinstance(body.get('ros__parameters'), dict) \
+                    and _section_matches(str(section), fqn) \
+                    and key in _flat(body['ros__parameters']):
+                found = path
+    return f"parameter file '{found}'" if found else 'the command line'
+
+
+#: Parameters rclpy itself declares or reads on every node.
+RCLPY_PARAMETERS = ('use_sim_time', 'start_type_description_service')
+
+
 def declare(node: Node, specs: Sequence[ParamSpec],
-            on_change: Optional[Callable[[Dict[str, Any]], Optional[str]]] = None) -> Dict[str, Any]:
+            on_change: Optional[Callable[[Dict[str, Any]], Optional[str]]] = None,
+            reject_unknown: bool = True) -> Dict[str, Any]:
     """Declare `specs` on `node`, validate the start-up values, install the on-set check.
 
-    Returns {name: value}. Raises ParameterError naming the key (and the parameter files
-    given to the process) if a start-up value is invalid. `on_change(changed)` may veto a
-    later change by returning a reason, e.g. for cross-parameter constraints.
+    Returns {name: value}. Raises ParameterError naming the key and the parameter file
+    that set it if a start-up value is invalid, or (`reject_unknown`, the default: call
+    declare once with every parameter of the node) if a file or `-p` sets a parameter the
+    node does not have, which would otherwise be ignored without a word (a typo).
+    `on_change(changed)` may veto a later change by returning a reason, e.g. for
+    cross-parameter constraints.
     """
     table = {s.name: s for s in specs}
     values: Dict[str, Any] = {}
@@ -106,12 +200,25 @@ def declare(node: Node, specs: Sequence[ParamSpec],
         try:
             p = node.declare_parameter(s.name, s.default, s.descriptor())
         except Exception as exc:  # rclpy raises several types for bad overrides
-            raise ParameterError(f"{node.get_name()}: parameter '{s.name}' from {_params_files()}: "
+            raise ParameterError(f"{node.get_name()}: parameter '{s.name}' from "
+                                 f"{source_of(s.name, node.get_fully_qualified_name())}: "
                                  f"{exc}; allowed {s.allowed()}") from None
         reason = s.check(p.value)
         if reason:
-            raise ParameterError(f'{node.get_name()}: {reason} (from {_params_files()})')
+            raise ParameterError(f'{node.get_name()}: {reason} (from '
+                                 f'{source_of(s.name, node.get_fully_qualified_name())})')
         values[s.name] = p.value
+    if reject_unknown:
+        unknown = sorted(k for k in overrides if k not in table and k not in RCLPY_PARAMETERS
+                         and not k.startswith('qos_overrides.'))
+        if unknown:
+            k = unknown[0]
+            close = difflib.get_close_matches(k, list(table), n=1)
+            hint = f"; did you mean '{close[0]}'?" if close else ''
+            raise ParameterError(
+                f"{node.get_name()}: unknown parameter '{k}' from "
+                f"{source_of(k, node.get_fully_qualified_name())}{hint} "
+                f"(this node has no such parameter; unknown: {', '.join(unknown)})")
 
     def _on_set(params: Sequence[Parameter]) -> SetParametersResult:
         changed = {}
