@@ -47,7 +47,9 @@ class ParamSpec:
             if value not in self.choices:
                 return f"parameter '{self.name}' = {value!r}: allowed {self.allowed()}"
             return None
-        values = value if isinstance(value, (list, tuple)) else [value]
+        # Array parameters arrive from rclpy as array.array (not list): iterate any sequence.
+        values = list(value) if hasattr(value, '__iter__') and not isinstance(value, (str, bytes)) \
+            else [value]
         for v in values:
             if isinstance(v, bool) or not isinstance(v, (int, float)):
                 continue

@@ -30,3 +30,13 @@ def test_a_node_process_started_without_the_variable_runs_localhost(ros_domain):
     r = subprocess.run([sys.executable, '-c', code], env=env, capture_output=True, text=True, timeout=60)
     assert 'RANGE=LOCALHOST' in r.stdout, r.stdout + r.stderr
     assert r.returncode == 2 and 'stop here' in r.stderr
+
+
+def test_array_parameters_as_rclpy_gives_them_are_range_checked():
+    # rclpy hands DOUBLE_ARRAY values over as array.array: the check must see each element
+    import array
+    from tiltwing_common.params import ParamSpec
+    s = ParamSpec('wind_mps', [0.0, 0.0, 0.0], 'wind, m/s', -50.0, 50.0)
+    assert "'wind_mps' = 75.0 is out of range" in s.check(array.array('d', [75.0, 0.0, 0.0]))
+    assert 'not finite' in s.check(array.array('d', [0.0, float('nan'), 0.0]))
+    assert s.check(array.array('d', [1.0, 2.0, 3.0])) is None
