@@ -187,7 +187,7 @@ class ActuatorCore:
         for i, v in enumerate(vals):
             side = ('left', 'right')[i]
             if not math.isfinite(v):
-                return None, f'{topic}.data[{i}] ({side}) is {v}'
+                return None, f'{topic}.data[{i}] ({side}) is {v}: allowed ±{limit:.6g}'
             if abs(v) > limit + RANGE_TOLERANCE:
                 return None, f'{topic}.data[{i}] ({side}) = {v:.6g} outside ±{limit:.6g}'
         return [max(-limit, min(limit, v)) for v in vals], None
