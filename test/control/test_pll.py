@@ -258,3 +258,70 @@ def test_bad_demand():
         WingSynchroniser().update(0.0, est(0.0), est(0.0), [0.5, math.nan])
     with pytest.raises(ValueError, match=r'demand\[motor_left\]'):
         WingSynchroniser().update(0.0, est(0.0), est(0.0), [1.5, 0.5])
+
+
+# ----------------------------------------------------------------------------- split-cycle roll
+SPLIT = SyncConfig(roll_actuation='split_cycle')
+
+
+def test_split_cycle_modulates_in_antiphase_at_twice_the_flapping_phase():
+    s = WingSynchroniser(SPLIT)
+    for i in range(100):
+        s.update(i * 0.005, est(0.0), est(0.0), [0.7, 0.7])
+    assert s.locked
+    d, psi_l, psi_r = 0.02, D(40.0), D(37.0)
+    st = s.update(0.5, est(psi_l), est(psi_r), [0.7 + d, 0.7 - d])
+    a = SPLIT.split_cycle_gain * d
+    p = SPLIT.split_cycle_phase_rad
+    collective_l, collective_r = 0.7 - st.trim, 0.7 + st.trim
+    assert st.split_cycle_amplitude == pytest.approx(a)
+    assert st.motor[0] == pytest.approx(collective_l + a * math.cos(2 * psi_l + p))
+    assert st.motor[1] == pytest.approx(collective_r - a * math.cos(2 * psi_r + p))
+    # The phase loop keeps working and the lock is not released for roll.
+    assert st.state == 'locked' and st.locked and not st.split_cycle_saturated
+
+
+def test_split_cycle_holds_the_lock_through_a_sustained_roll_demand():
+    s = WingSynchroniser(SPLIT)
+    t = 0.0
+    states = set()
+    for i in range(400):
+        t += 0.005
+        psi = wrap_pi(2 * math.pi * 10.0 * t)
+        st = s.update(t, est(psi), est(psi), [0.78, 0.62])      # differential 0.08 for 2 s
+        if t > 0.5:
+            states.add(st.state)
+    assert states == {'locked'}
+    # The mean over whole cycles carries no differential: no frequency difference, no slip.
+    m = []
+    s2 = WingSynchroniser(SPLIT)
+    for i in range(200):
+        t = i * 0.0005
+        psi = wrap_pi(2 * math.pi * 10.0 * t)
+        m.append(s2.update(t, est(psi), est(psi), [0.75, 0.65]).motor)
+    m = np.array(m)
+    assert np.mean(m[:, 0] - m[:, 1]) == pytest.approx(0.0, abs=1e-3)
+    assert np.ptp(m[:, 0] - m[:, 1]) == pytest.approx(4 * min(SPLIT.split_cycle_gain * 0.05, SPLIT.split_cycle_max_amplitude), rel=0.02)
+
+
+def test_split_cycle_amplitude_is_bounded_and_reported():
+    s = WingSynchroniser(SPLIT)
+    st = s.update(0.0, est(0.0), est(0.0), [0.9, 0.5])
+    assert st.split_cycle_amplitude == pytest.approx(SPLIT.split_cycle_max_amplitude)
+    assert st.split_cycle_saturated
+    assert all(SPLIT.motor_min <= u <= SPLIT.motor_max for u in st.motor)
+
+
+def test_split_cycle_without_a_phase_estimate_passes_the_differential():
+    s = WingSynchroniser(SPLIT)
+    bad = PhaseEstimate(False, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0)
+    st = s.update(0.0, bad, bad, [0.75, 0.65])
+    assert st.motor == pytest.approx((0.75, 0.65)) and st.split_cycle_amplitude == 0.0
+
+
+@pytest.mark.parametrize('kw,field', [({'roll_actuation': 'tilt'}, 'roll_actuation'),
+                                      ({'split_cycle_gain': -1.0}, 'split_cycle_gain'),
+                                      ({'split_cycle_max_amplitude': 2.0}, 'split_cycle_max_amplitude')])
+def test_bad_split_cycle_config(kw, field):
+    with pytest.raises(ValueError, match=field):
+        SyncConfig(**kw)

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from control.sim_harness import MISMATCHED, make_plant, run_sync
-from tiltwing_control.pll import SyncConfig, WingSynchroniser
+from tiltwing_control.pll import PhaseEstimator, SyncConfig, WingSynchroniser
 from tiltwing_control.validation import wrap_pi
 
 D = math.radians
@@ -124,3 +124,52 @@ def test_sync_with_dropped_samples():
     a = log.arrays()
     late = a['t'] > 1.5
     assert math.degrees(np.sqrt(np.mean(a['true_error'][late] ** 2))) <= 2.0
+
+
+def test_split_cycle_roll_keeps_the_lock_and_makes_the_plain_differentials_moment():
+    """Roll as a phase-locked 2f modulation (sync.roll_actuation: split_cycle) on the
+    mismatched rig: the lock is never released, the phases do not slip, and the mean roll
+    moment has the demand's sign and about the plain differential's size (the gain's
+    calibration, bench/calibrate_split_cycle.py)."""
+    import dataclasses
+    cfg = dataclasses.replace(SyncConfig(), roll_actuation='split_cycle')
+    plant = make_plant(NOISY, crank_rad=(0.0, 1.0))
+    u0, d, t_on, t_off = 0.72, 0.03, 1.5, 2.5
+    sync = WingSynchroniser(cfg)
+    est = (PhaseEstimator(), PhaseEstimator())
+    roll_nm, true_err, locked = [], [], []
+    every = round(1.0 / (RATE * plant.dt_s))
+    cmd = [u0, u0]
+    for i in range(int(round(t_off / plant.dt_s))):
+        plant.step(cmd, (0.0, 0.0))
+        t = plant.time_s
+        out = plant.output(detail=False)
+        if t >= t_on:
+            roll_nm.append(float(np.sum(out.aero_torque_body_nm[:, 0])))
+        if (i + 1) % every:
+            continue
+        for k in (0, 1):
+            est[k].update(t, float(out.flap_measured_rad[k]))
+        dem = (u0 + d, u0 - d) if t >= t_on else (u0, u0)
+        st = sync.update(t, est[0].estimate(t), est[1].estimate(t), dem, enabled=t >= 0.3)
+        cmd = list(st.motor)
+        if t >= 1.2:
+            locked.append(st.locked)
+            true_err.append(wrap_pi(out.crank_rad[0] - out.crank_rad[1]))
+    assert all(locked)
+    assert math.degrees(np.abs(true_err).max()) < 20.0
+    # The plain differential's mean moment, each unit at its own throttle over whole cycles
+    # (on the rig the units do not interact).
+    per_unit = {}
+    for u in (u0 + d, u0 - d):
+        p = make_plant(NOISY, crank_rad=(0.0, 0.0))
+        p.run(int(round(0.6 / p.dt_s)), (u, u), (0.0, 0.0))
+        acc = []
+        for _ in range(int(round(0.5 / p.dt_s))):     # five cycles at ~10 Hz
+            p.step((u, u), (0.0, 0.0))
+            acc.append(p.output(detail=False).aero_torque_body_nm[:, 0])
+        per_unit[u] = np.mean(acc, axis=0)
+    plain = per_unit[u0 + d][0] + per_unit[u0 - d][1]
+    split = np.mean(roll_nm)
+    assert plain > 0.0 and split > 0.0
+    assert split == pytest.approx(plain, rel=0.4)

@@ -101,6 +101,10 @@ WING_SYNC = _table([
     _r('sync.min_lock_frequency_hz', 'sync', 'min_lock_frequency_hz', 'no lock below this flapping frequency, Hz', 0.0, 100.0),
     _r('sync.roll_release_threshold', 'sync', 'roll_release_threshold', 'cycle-averaged mixer differential (u_l-u_r)/2 that gives roll priority', 0.0, 1.0),
     _r('sync.roll_resume_threshold', 'sync', 'roll_resume_threshold', 'phase locking resumes below this differential', 0.0, 1.0),
+    _r('sync.roll_actuation', 'sync', 'roll_actuation', "how the differential (roll) reaches the motors: 'differential' (as demanded) or 'split_cycle' (phase-locked modulation at twice the flapping frequency, no phase slip)", choices=('differential', 'split_cycle')),
+    _r('sync.split_cycle_gain', 'sync', 'split_cycle_gain', "split_cycle: modulation amplitude per unit of differential (u_l-u_r)/2, -", 0.0, 100.0),
+    _r('sync.split_cycle_phase_rad', 'sync', 'split_cycle_phase_rad', 'split_cycle: modulation phase p in a cos(2 psi + p), rad', -2 * PI, 2 * PI),
+    _r('sync.split_cycle_max_amplitude', 'sync', 'split_cycle_max_amplitude', 'split_cycle: largest modulation amplitude, throttle', 0.0, 1.0),
     _r('sync.motor_min', 'sync', 'motor_min', 'lowest motor command while flapping', -1.0, 1.0),
     _r('sync.motor_max', 'sync', 'motor_max', 'highest motor command', -1.0, 1.0),
 ], WING_SYNC_CLASSES)

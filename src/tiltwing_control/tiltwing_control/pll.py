@@ -352,6 +352,21 @@ class SyncConfig:
     # the phase loop (roll wins); it resumes once the average is back below the resume level.
     roll_release_threshold: float = 0.02
     roll_resume_threshold: float = 0.01
+    # How the mixer's differential (u_l - u_r)/2 (roll in hover) reaches the motors:
+    # 'split_cycle' modulates the two motors in antiphase at twice the flapping frequency,
+    #   locked to each wing's estimated phase: m_l = +a cos(2 psi_l + p), m_r = -a cos(2 psi_r + p),
+    #   a = split_cycle_gain * (u_l - u_r)/2. Each wing is faster through mid-stroke and slower
+    #   at the reversals (or the reverse) with the same period, so it moves lift between the
+    #   wings without a frequency difference: the phases stay locked (no roll priority needed).
+    #   The gain makes its mean moment equal to the plain differential's at hover trim.
+    # 'differential' (default, the paper's): the demand as it is; a sustained one slips the
+    #   phases, so the roll-priority logic above lets go of the lock.
+    # The gain and phase defaults are calibrated on the simulated rig at hover trim
+    # (bench/calibrate_split_cycle.py); in free flight the best phase differs (docs/control.md).
+    roll_actuation: str = 'differential'
+    split_cycle_gain: float = 5.0
+    split_cycle_phase_rad: float = math.radians(210.0)
+    split_cycle_max_amplitude: float = 0.3
     # Motor command range used for saturation (the contract's is [-1, 1]; flapping never reverses).
     motor_min: float = 0.0
     motor_max: float = 1.0
@@ -379,6 +394,10 @@ class SyncConfig:
         check_range('min_lock_frequency_hz', self.min_lock_frequency_hz, 0.0, 100.0)
         check_range('roll_release_threshold', self.roll_release_threshold, 0.0, 1.0)
         check_range('roll_resume_threshold', self.roll_resume_threshold, 0.0, self.roll_release_threshold)
+        check_choice('roll_actuation', self.roll_actuation, ('split_cycle', 'differential'))
+        check_range('split_cycle_gain', self.split_cycle_gain, 0.0, 100.0)
+        check_range('split_cycle_phase_rad', self.split_cycle_phase_rad, -TWO_PI, TWO_PI)
+        check_range('split_cycle_max_amplitude', self.split_cycle_max_amplitude, 0.0, 1.0)
         check_range('motor_min', self.motor_min, -1.0, 1.0)
         check_range('motor_max', self.motor_max, self.motor_min, 1.0)
 
@@ -405,6 +424,8 @@ class SyncStatus:
     state: str                 # 'inactive' | 'no_estimate' | 'acquiring' | 'locked' | 'roll_priority'
     trim: float                # differential trim delta (left gets -delta, right +delta)
     motor: Tuple[float, float]
+    split_cycle_amplitude: float = 0.0   # roll modulation amplitude a applied (0: none)
+    split_cycle_saturated: bool = False  # the roll demand asked for more than split_cycle_max_amplitude
 
 
 class WingSynchroniser:
@@ -449,6 +470,17 @@ class WingSynchroniser:
         err = wrap_pi(left.phase_rad - right.phase_rad)
         diff_demand = 0.5 * (dem[0] - dem[1])
         mean_u = 0.5 * (dem[0] + dem[1])
+        split = (c.roll_actuation == 'split_cycle' and enabled and left.valid and right.valid
+                 and min(fl, fr) >= c.min_lock_frequency_hz)
+        amp, amp_sat = 0.0, False
+        if split:
+            # The differential becomes a phase-locked modulation; the phase loop only sees the
+            # collective, so it neither cancels the roll demand nor has to let go of the lock.
+            amp_want = c.split_cycle_gain * diff_demand
+            amp = min(max(amp_want, -c.split_cycle_max_amplitude), c.split_cycle_max_amplitude)
+            amp_sat = amp != amp_want
+            dem = np.array([mean_u, mean_u])
+            diff_demand = 0.0
         # Roll priority with hysteresis, on the cycle-averaged differential (zero-mean attitude
         # corrections within a cycle do not release the lock; a sustained roll demand does). A
         # step beyond twice the release level releases at once.
@@ -503,6 +535,10 @@ class WingSynchroniser:
             delta = min(max(self._integral_trim(mean_u), -c.trim_max_locked), c.trim_max_locked)
         cmd = self._apply(dem, delta) if (enabled and delta != 0.0) else tuple(
             float(min(max(v, c.motor_min), c.motor_max)) if enabled else float(v) for v in dem)
+        if split and amp != 0.0:
+            ph = c.split_cycle_phase_rad
+            cmd = (float(min(max(cmd[0] + amp * math.cos(2.0 * left.phase_rad + ph), c.motor_min), c.motor_max)),
+                   float(min(max(cmd[1] - amp * math.cos(2.0 * right.phase_rad + ph), c.motor_min), c.motor_max)))
         self._delta = delta
 
         # Lock flag with hysteresis and dwell, on the phase error low-passed over a quarter
@@ -531,7 +567,8 @@ class WingSynchroniser:
         if self._locked and state == 'acquiring':
             state = 'locked'
         return SyncStatus(t, float(fl), float(fr), float(left.phase_rad), float(right.phase_rad), float(err),
-                          bool(self._locked), state, float(delta), (float(cmd[0]), float(cmd[1])))
+                          bool(self._locked), state, float(delta), (float(cmd[0]), float(cmd[1])),
+                          float(amp), bool(amp_sat))
 
     def _apply(self, dem: np.ndarray, delta: float) -> Tuple[float, float]:
         """left - delta, right + delta; a side that saturates hands the rest to the other side."""
