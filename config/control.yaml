@@ -44,6 +44,13 @@
     sync.min_lock_frequency_hz: 2.0                          # no lock below this flapping frequency, Hz
     sync.roll_release_threshold: 0.02                        # cycle-averaged mixer differential (u_l-u_r)/2 that gives roll priority
     sync.roll_resume_threshold: 0.01                         # phase locking resumes below this differential
+    # roll (the mixer's differential) as demanded, or as a phase-locked modulation at 2f that
+    # keeps the wings in phase (docs/control.md "Roll and phase locking"; gain and phase
+    # calibrated on the simulated rig by bench/calibrate_split_cycle.py)
+    sync.roll_actuation: differential
+    sync.split_cycle_gain: 5.0                               # amplitude per unit of (u_l-u_r)/2
+    sync.split_cycle_phase_rad: 3.665191429188092            # 210 deg: p in a cos(2 psi + p)
+    sync.split_cycle_max_amplitude: 0.3                      # throttle
     sync.motor_min: 0.0                                      # lowest motor command while flapping
     sync.motor_max: 1.0                                      # highest motor command
 /**/mode_manager:
