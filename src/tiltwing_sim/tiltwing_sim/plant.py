@@ -28,7 +28,9 @@ linear momentum and angular momentum (world), integrated in momentum form so
 that they are conserved exactly when aerodynamics and gravity are off.
 
 Integrator: fixed step, one aerodynamic evaluation per step (both wings in
-one numpy pass); Adams-Bashforth-2 rates and trapezoid angles for the joints;
+one numpy pass); Adams-Bashforth-3 rates and the matching third-order angle
+update for the joints (AB2, then Euler, while the history since the last
+event is shorter);
 pitch-stop impacts located within the step with a momentum-conserving crank
 impulse; release from the stop interpolated; Karnopp stick-slip for the
 transmission; Lie-group Euler for the attitude.  Model, frames, signs and the
@@ -77,6 +79,28 @@ def _mtv(R, v):
     return (R[0][0] * v[0] + R[1][0] * v[1] + R[2][0] * v[2],
             R[0][1] * v[0] + R[1][1] * v[1] + R[2][1] * v[2],
             R[0][2] * v[0] + R[1][2] * v[1] + R[2][2] * v[2])
+
+
+def _ab3(a0, a1, a2, rate, dt):
+    """Adams-Bashforth step of a joint: (mean acceleration over the step, angle increment).
+
+    a0, a1, a2: acceleration now, one and two steps back (None if not available since
+    the last event: then AB2 with the trapezoid angle, or Euler).  The angle increment
+    integrates the same extrapolated acceleration twice, so the angle is as accurate
+    as the rate (third order with the full history).  At the default 1 ms step the
+    DC drive's reversal (the pitch flips in ~11 steps, crank speed swinging 48-106 rad/s)
+    needs the third order: AB2 changed the cycle-mean force by 0.7 % when dt was halved
+    (sim_model.md, convergence).  Stable for real eigenvalues down to -6/11 per step
+    (AB2: -1); the fastest at 1 ms, the free pitch's aerodynamic damping, is ~ -0.34.
+    """
+    if a1 is None:
+        return a0, (rate + 0.5 * a0 * dt) * dt
+    if a2 is None:
+        inc = 1.5 * a0 - 0.5 * a1
+        return inc, (rate + 0.5 * inc * dt) * dt
+    n1, n2 = a0 - a1, a0 - 2.0 * a1 + a2
+    return (a0 + 0.5 * n1 + (5.0 / 12.0) * n2,
+            (rate + (0.5 * a0 + n1 / 6.0 + 0.125 * n2) * dt) * dt)
 
 
 def _cross(a, b):
@@ -196,7 +220,9 @@ class Plant:
         self._thd = [0.0, 0.0]
         self._stuck = [True, True]
         self._locked = [False, False]
-        self._hist = [[None, None], [None, None]]   # previous (psiddot, thetaddot) for AB2
+        # joint accelerations (psiddot, thetaddot) one and two steps back, for AB3; None after an event
+        self._hist = [[None, None], [None, None]]
+        self._hist2 = [[None, None], [None, None]]
         self._thdd_free_prev = [None, None]           # free pitch accel while locked (release timing)
         self._impact_frac = [-1.0, -1.0]              # pitch-stop impact within the last step (fraction) or -1
         self._pending = [None, None]                  # crank correction after an impact
@@ -442,11 +468,11 @@ class Plant:
 
     def _integrate_wing(self, k, sol, dt):
         psidd, thdd, thdd_free, locked, stuck, s, M11, M12 = sol
-        hist = self._hist[k]
+        hist, hist2 = self._hist[k], self._hist2[k]
         self._impact_frac[k] = -1.0
         self._impulse[k] = None
         if locked and not self._locked[k]:
-            hist[0] = hist[1] = None     # the crank acceleration jumps when the pitch locks
+            hist[0] = hist[1] = hist2[0] = hist2[1] = None   # the crank acceleration jumps when the pitch locks
         inc_psi = 0.0
         if self._ideal:
             psid_new = ideal_crank_rate(self.params.ideal_frequency_hz, self._cmd[k])
@@ -454,20 +480,28 @@ class Plant:
             self._psi[k] += psid_new * dt
         elif stuck:
             self._psid[k] = 0.0
-            hist[0] = None
+            hist[0] = hist2[0] = None
         else:
             if self._stuck[k]:
-                hist[0] = None
-            # AB2 on the rate, trapezoid on the angle (2nd order, one evaluation per step)
+                hist[0] = hist2[0] = None
             psid = self._psid[k]
-            inc_psi = psidd if hist[0] is None else 1.5 * psidd - 0.5 * hist[0]
+            a1, a2 = hist[0], hist2[0]
+            # AB3 (inlined _ab3: this is the hot path)
+            if a2 is not None and a1 is not None:
+                n1, n2 = psidd - a1, psidd - 2.0 * a1 + a2
+                inc_psi = psidd + 0.5 * n1 + 0.4166666666666667 * n2
+                dpsi = (psid + (0.5 * psidd + 0.16666666666666666 * n1 + 0.125 * n2) * dt) * dt
+            else:
+                inc_psi, dpsi = _ab3(psidd, a1, a2, psid, dt)
             psid_new = psid + inc_psi * dt
+            hist2[0] = a1
             hist[0] = psidd
             if psid_new * s < 0.0:   # friction reversed the motion within the step: stick
                 psid_new = 0.0
                 stuck = True
-                hist[0] = None
-            self._psi[k] += 0.5 * (psid + psid_new) * dt
+                hist[0] = hist2[0] = None
+                dpsi = 0.5 * psid * dt
+            self._psi[k] += dpsi
             self._psid[k] = psid_new
         self._stuck[k] = stuck
         self._locked[k] = locked
@@ -475,10 +509,10 @@ class Plant:
                               None if (self._ideal or stuck) else inc_psi, thdd_free)
 
     def _integrate_pitch(self, k, th, thd, thdd, locked, dt, m1, thdd_free):
-        hist = self._hist[k]
+        hist, hist2 = self._hist[k], self._hist2[k]
         if locked:
             self._thd[k] = 0.0
-            hist[1] = None
+            hist[1] = hist2[1] = None
             self._thdd_free_prev[k] = thdd_free
             return
         a_p = self._thdd_free_prev[k]
@@ -490,10 +524,18 @@ class Plant:
             thd = 0.5 * thdd * e
             th = th + thdd * e * e / 6.0
             hist[1] = a_p                # AB2 continues the ramp through the free value
-        inc = thdd if hist[1] is None else 1.5 * thdd - 0.5 * hist[1]
+            hist2[1] = None
+        a1, a2 = hist[1], hist2[1]
+        if a2 is not None and a1 is not None:
+            n1, n2 = thdd - a1, thdd - 2.0 * a1 + a2
+            inc = thdd + 0.5 * n1 + 0.4166666666666667 * n2
+            dth = (thd + (0.5 * thdd + 0.16666666666666666 * n1 + 0.125 * n2) * dt) * dt
+        else:
+            inc, dth = _ab3(thdd, a1, a2, thd, dt)
         thd_new = thd + inc * dt
+        hist2[1] = a1
         hist[1] = thdd
-        th_new = th + 0.5 * (thd + thd_new) * dt
+        th_new = th + dth
         lim = self._thmax
         if th_new > lim or th_new < -lim:
             th_new = lim if th_new > 0 else -lim
@@ -521,7 +563,7 @@ class Plant:
                 kick = M12 * (thd + inc * tau * dt) / M11
                 self._psid[k] += kick
                 self._psi[k] += kick * (1.0 - tau) * dt
-                hist[0] = None
+                hist[0] = hist2[0] = None
                 if self._ma_S2:
                     # the flap-rate jump changes the fluid impulse ma u_n n instantly:
                     # an impulsive added-mass load -d(ma u_n n), reported for cycle means
@@ -534,7 +576,7 @@ class Plant:
                 # the rest of the step once the post-impact acceleration is known
                 self._pending[k] = (tau, inc_psi)
             thd_new = 0.0
-            hist[1] = None
+            hist[1] = hist2[1] = None
         self._th[k] = th_new
         self._thd[k] = thd_new
 

@@ -5,7 +5,9 @@ motion is periodic, then averages the wrench of each unit (frame S) over
 whole crank cycles.  The average integrates the per-step samples with the
 trapezoid rule, except across a pitch-stop impact, where the wrench jumps:
 there both sides are extrapolated to the impact instant reported by the
-plant, so the cycle means converge at second order in dt (sim_model.md).
+plant, with the Euler-Maclaurin end correction of each smooth piece (the
+slope jumps there too), so the cycle means converge at second order in dt
+with a small constant (sim_model.md).
 
 Sweeps (``tilt_sweep``, ``throttle_sweep``, ``pitch_limit_sweep``) and the
 drive calibration (``calibrate_resistance``) build on it.  The left unit is
@@ -71,6 +73,9 @@ def _cumulative(t: np.ndarray, Y: np.ndarray, tau: np.ndarray, impulses=None) ->
         ym = y0 + f * (y0 - Y[k - 1, w])                 # just before the impact
         yp = y1 - (1.0 - f) * (Y[k + 2, w] - y1)         # just after
         contrib[k, w] = dt[k] * (f * 0.5 * (y0 + ym) + (1.0 - f) * 0.5 * (yp + y1))
+        # Euler-Maclaurin end corrections of the two smooth pieces: the trapezoid sum of
+        # each is off by dt^2/12 times the slope where it ends, and the slope jumps here
+        contrib[k, w] -= dt[k] * ((y0 - Y[k - 1, w]) - (Y[k + 2, w] - y1)) / 12.0
     if impulses is not None:
         contrib += impulses
     out = np.zeros_like(Y)
