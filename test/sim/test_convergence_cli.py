@@ -34,6 +34,21 @@ def test_dc_drive_converges_at_the_study_step():
     assert base.frequency_hz[0] == pytest.approx(half.frequency_hz[0], rel=0.002)
 
 
+@pytest.mark.parametrize('throttle, tilt_deg', [(1.0, 0.0), (0.9, 60.0)])
+def test_dc_drive_converges_at_the_plant_default_step(throttle, tilt_deg):
+    """The real-time default (1 ms) is accurate too: the DC drive's fast reversal (the pitch
+    flips in ~11 steps) is where a second-order joint integrator changed the force by 0.7 %."""
+    p = SimParams()
+    assert p.dt_s == 1e-3 and p.motor_model == 'dc'
+    kw = dict(settle_cycles=4, average_cycles=3)
+    base = study.run_rig(p, throttle, math.radians(tilt_deg), **kw)
+    half = study.run_rig(dataclasses.replace(p, dt_s=p.dt_s / 2), throttle, math.radians(tilt_deg), **kw)
+    assert _rel_change(base, half) < 0.005
+    dT = np.linalg.norm(base.torque(0) - half.torque(0)) / np.linalg.norm(half.torque(0))
+    assert dT < 0.005
+    assert base.frequency_hz[0] == pytest.approx(half.frequency_hz[0], rel=0.001)
+
+
 def test_cli_json(capsys):
     assert aero_study.main(['--frequency-hz', '10', '--amplitude-deg', '190', '--pitch-limit-deg', '40',
                             '--tilt-deg', '30', '--wind-mps', '0', '--json', '--cycles', '2', '--settle', '2']) == 0
