@@ -100,6 +100,49 @@ def unit_roll_moments(u: float, settle_s: float = 1.0, cycles: int = 10) -> np.n
     return acc / n
 
 
+def _hold_on_stand(plant: Plant) -> None:
+    """Keep the free body level and at rest at 1 m (a virtual test stand) while the wings run.
+
+    Reaches into the plant's state (momentum form: body momenta = internal wing momenta), as
+    the plant has no stand of its own yet; a mid-air spin-up without it tumbles the body."""
+    from tiltwing_sim.plant import _mv, _quat_to_rot
+    plant._q, plant._R = (1.0, 0.0, 0.0, 0.0), _quat_to_rot((1.0, 0.0, 0.0, 0.0))
+    plant._x, plant._v, plant._w = (0.0, 0.0, 1.0), (0.0, 0.0, 0.0), (0.0, 0.0, 0.0)
+    p_rel, h_rel = plant._internal_momentum()
+    plant._P, plant._L = _mv(plant._R, p_rel), _mv(plant._R, h_rel)
+
+
+def free_flight_roll(d: float, cfg: SyncConfig, t_on_s: float = 1.0, after_s: float = 0.3,
+                     u0: float = 0.72) -> list:
+    """Free flight with gravity: spun up at u0 on a virtual stand (wings from the front
+    reversal, synchroniser on), released at t_on_s with the differential d applied from then.
+    Returns the one-period mean roll (deg) every 0.05 s from t_on_s (the release kick is the
+    same for +d and -d, so their half-difference is the response to d)."""
+    from tiltwing_control.attitude import AttitudeAverage, quat_to_euler
+    plant = Plant(SimParams.from_flat({'plant_mode': 'free', 'dt_s': DT_S}))
+    plant.reset(position_m=(0.0, 0.0, 1.0), crank_rad=FRONT)
+    est = [PhaseEstimator(), PhaseEstimator()]
+    sync = WingSynchroniser(cfg)
+    att = AttitudeAverage(0.1, 0.5)
+    cmd, out = [u0, u0], []
+    for i in range(int(round((t_on_s + after_s) / DT_S))):
+        plant.step(cmd, (0.0, 0.0))
+        t = plant.time_s
+        if t < t_on_s:
+            _hold_on_stand(plant)
+        o = plant.output(detail=False)
+        att.add(t, o.orientation_xyzw)
+        if (i + 1) % JOINT_EVERY == 0:
+            for k in (0, 1):
+                est[k].update(t, float(o.flap_measured_rad[k]))
+        if (i + 1) % SYNC_EVERY == 0:
+            dd = d if t >= t_on_s else 0.0
+            cmd = list(sync.update(t, est[0].estimate(t), est[1].estimate(t), [u0 + dd, u0 - dd]).motor)
+        if t >= t_on_s - 1e-9 and (i + 1) % 100 == 0:
+            out.append(math.degrees(quat_to_euler(att.value())[0]))
+    return out
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument('--quick', action='store_true', help='coarser phase scan, shorter runs')
@@ -108,7 +151,7 @@ def main(argv=None) -> int:
     a = ap.parse_args(argv)
     if not 0.2 <= a.u0 <= 0.95:
         ap.error(f'--u0 = {a.u0} outside the allowed range [0.2, 0.95]')
-    base = SyncConfig()
+    base = SyncConfig(roll_actuation='split_cycle')   # the default is the paper's differential
     step = 30 if a.quick else 15
     meas = 0.6 if a.quick else 1.0
     d_scan = 0.01
@@ -139,11 +182,23 @@ def main(argv=None) -> int:
         print(f'   d = {d:6.4f}: {r["roll_moment_nm"] * 1e3:6.3f} mN m (plain model {k_plain * d * 1e3:6.3f}), '
               f'amplitude {r["mean_amplitude"]:.3f}, phase error {r["phase_error_rms_deg"]:.2f} deg RMS, '
               f'locked {r["locked_fraction"]:.2f}')
+    print('4. free flight (gravity, released from a stand after spin-up; response = half-difference of +d and -d runs),'
+          f' d = {d_scan}, gain 10: cycle-mean roll (deg) 0.1 / 0.2 / 0.3 s after the step')
+    free = []
+    for ph_deg in (['plain'] + list(range(0, 360, 30 if a.quick else 30))):
+        if ph_deg == 'plain':
+            cfg = dataclasses.replace(base, roll_actuation='differential')
+        else:
+            cfg = dataclasses.replace(base, split_cycle_phase_rad=math.radians(ph_deg), split_cycle_gain=10.0)
+        rp, rm = free_flight_roll(d_scan, cfg), free_flight_roll(-d_scan, cfg)
+        resp = [0.5 * (x - y) for x, y in zip(rp, rm)]
+        free.append({'phase_deg': ph_deg, 'roll_response_deg': resp})
+        print(f'   {str(ph_deg):>5}: ' + ' / '.join(f'{resp[k]:6.2f}' for k in (2, 4, 6) if k < len(resp)))
     if a.json:
         a.json.parent.mkdir(parents=True, exist_ok=True)
         a.json.write_text(json.dumps({
             'u0': a.u0, 'scan': [{'phase_deg': p, 'moment_per_amplitude_nm': k, **r} for p, k, r in scan],
-            'best_phase_deg': best_deg, 'plain_moment_per_d_nm': k_plain, 'gain': gain, 'check': rows}, indent=1))
+            'best_phase_deg': best_deg, 'plain_moment_per_d_nm': k_plain, 'gain': gain, 'check': rows, 'free_flight': free}, indent=1))
     return 0
 
 
