@@ -22,6 +22,7 @@ from tiltwing_common.checks import InputError, RejectionThrottle, check_vector
 from tiltwing_common.params import ParameterError, ParamSpec, declare
 from tiltwing_common.runtime import run_node
 
+from . import faults as faults_mod
 from .params import SimParams, _walk
 from .plant import Plant
 
@@ -52,6 +53,17 @@ NODE_PARAMS = [
 ]
 
 
+# Fault injection (tiltwing_sim.faults; docs/safety.md). A separate table: simulation-only
+# test hooks, documented in docs/safety.md beside the faults they inject.
+FAULT_PARAMS = [
+    ParamSpec('fault_command', '', 'inject or clear a fault now: kind:side[:value][/duration_s] or '
+              'clear[:kind[:side]] (kinds: ' + ', '.join(faults_mod.KINDS) + '); refused with the reason '
+              'if malformed; the value stays set (set it again to repeat)'),
+    ParamSpec('fault_schedule', '', 'faults at simulated times from start: kind:side[:value][/duration_s]@start_s;'
+              ' ... (same syntax)', dynamic=False),
+]
+
+
 def physical_param_specs():
     """ROS parameter specs mirroring SimParams' flat table (names, defaults, ranges, units)."""
     specs = []
@@ -67,9 +79,18 @@ class SimNode(Node):
         super().__init__('sim')
         phys_specs = physical_param_specs()
         self._phys_names = [s.name for s in phys_specs]
-        self.p = declare(self, NODE_PARAMS + phys_specs, on_change=self._on_change)
+        self.faults = None
+        self.p = declare(self, NODE_PARAMS + FAULT_PARAMS + phys_specs, on_change=self._on_change)
         self.plant = Plant(SimParams.from_flat({k: self.p[k] for k in self._phys_names}))
         self.dt_s = self.plant.params.dt_s
+        try:
+            self._fault_schedule = faults_mod.parse_schedule(self.p['fault_schedule'])
+        except ValueError as exc:
+            raise ParameterError(f"sim: parameter 'fault_schedule': {exc}") from None
+        self.faults = faults_mod.FaultInjector(seed=int(self.p.get('seed', 0)))
+        self._faults_reported = ()
+        if self.p['fault_command']:
+            self._on_change({'fault_command': self.p['fault_command']})
 
         self.motor_cmd = [0.0, 0.0]
         self.tilt_cmd_rad = [0.0, 0.0]
@@ -118,6 +139,12 @@ class SimNode(Node):
 
     # -- parameters -------------------------------------------------------------------
     def _on_change(self, changed):
+        if 'fault_command' in changed and changed['fault_command'] and self.faults is not None:
+            try:
+                what = self.faults.command(changed['fault_command'], self.plant.time_s)
+            except ValueError as exc:
+                return str(exc)
+            self.get_logger().warning(f"fault_command '{changed['fault_command']}': {what}")
         if 'real_time_factor' in changed:
             self._wall0, self._sim0 = time.monotonic(), self.plant.time_s
         if 'wind_mps' in changed:
@@ -175,7 +202,17 @@ class SimNode(Node):
             self.timed_out = True
             self.motor_cmd = [0.0, 0.0]
             self.get_logger().warning(f'no motor command for {timeout} s: motors stopped')
-        self.plant.step(self.motor_cmd, self.tilt_cmd_rad)
+        t = self.plant.time_s
+        motor, tilt = self.motor_cmd, self.tilt_cmd_rad
+        while self._fault_schedule and self._fault_schedule[0].start_s <= t:
+            f = self._fault_schedule.pop(0)
+            self.faults.add([f])
+            self.get_logger().warning(f'scheduled fault: {f.describe()}')
+        if self.faults.faults:
+            motor = self.faults.apply_motor(motor, t)
+            true_tilt = self.plant.output(detail=False).tilt_rad if self.faults.needs_true_tilt(t) else None
+            tilt = self.faults.apply_tilt(tilt, t, self.dt_s, true_tilt)
+        self.plant.step(motor, tilt)
         self._step_count += 1
         n = self._step_count
         e = self._every
@@ -203,11 +240,31 @@ class SimNode(Node):
         js = JointState()
         js.header.stamp = stamp
         js.header.frame_id = self.p['base_frame']
-        js.name = ['left_flap', 'right_flap', 'left_tilt', 'right_tilt']
         fm, tm = out.flap_measured_rad, out.tilt_measured_rad
-        js.position = [float(fm[0]), float(fm[1]), float(tm[0]), float(tm[1])]
-        js.velocity = [float(v) for v in (*out.flap_rate_rad_s, *out.tilt_rate_rad_s)]
+        fr, tr = out.flap_rate_rad_s, out.tilt_rate_rad_s
+        if not self.faults.faults:
+            js.name = ['left_flap', 'right_flap', 'left_tilt', 'right_tilt']
+            js.position = [float(fm[0]), float(fm[1]), float(tm[0]), float(tm[1])]
+            js.velocity = [float(v) for v in (fr[0], fr[1], tr[0], tr[1])]
+        else:
+            # A faulty wing-angle sensor: its joint is left out (a subset is allowed) or altered.
+            t = self.plant.time_s
+            names, pos, vel = [], [], []
+            for k, side in enumerate(SIDES):
+                m = self.faults.apply_flap(k, float(fm[k]), float(fr[k]), t)
+                if m is not None:
+                    names.append(f'{side}_flap')
+                    pos.append(float(m[0]))
+                    vel.append(float(m[1]))
+            js.name = names + ['left_tilt', 'right_tilt']
+            js.position = pos + [float(tm[0]), float(tm[1])]
+            js.velocity = vel + [float(tr[0]), float(tr[1])]
         self.pub_js.publish(js)
+        sig = (self.faults.version, tuple(self.faults.active(self.plant.time_s))) if self.faults.faults else ()
+        if sig != self._faults_reported:
+            # at once (not only at 1 Hz), so observers can correlate onset and end with what they see
+            self._faults_reported = sig
+            self._publish_diagnostics()
 
     def _publish_wrenches(self, out, stamp):
         for i, side in enumerate(SIDES):
@@ -248,12 +305,34 @@ class SimNode(Node):
         m.twist.twist.angular.x, m.twist.twist.angular.y, m.twist.twist.angular.z = wx, wy, wz
         self.pub_odom.publish(m)
 
+    def _fault_status(self):
+        """Sim-only: the faults the simulator injects (ground truth, not a detection)."""
+        t = self.plant.time_s
+        active = self.faults.active(t)
+        st = DiagnosticStatus(name='sim: injected faults', hardware_id='tiltwing_sim')
+        st.level = DiagnosticStatus.WARN if active else DiagnosticStatus.OK
+        st.message = '; '.join(f.describe() for f in active) if active else 'none'
+        st.values = [KeyValue(key='active', value=str(len(active)))]
+        st.values += [KeyValue(key=f'{f.kind}.{f.side}', value=f.describe()) for f in active]
+        pending = len(self._fault_schedule) + len(self.faults.faults) - len(active)
+        st.values.append(KeyValue(key='pending_or_ended', value=str(pending)))
+        return st
+
+    def _publish_diagnostics(self):
+        arr = DiagnosticArray()
+        arr.header.stamp = Time(seconds=self.plant.time_s).to_msg()
+        arr.status = [self._plant_status(), self._fault_status()]
+        self.pub_diag.publish(arr)
+
     def _diagnostics(self):
         now = time.monotonic()
         wall = now - self._stats_wall
         if wall > 0:
             self.achieved_rtf = (self.plant.time_s - self._stats_sim) / wall
         self._stats_wall, self._stats_sim = now, self.plant.time_s
+        self._publish_diagnostics()
+
+    def _plant_status(self):
         st = DiagnosticStatus(name='sim: plant', hardware_id='tiltwing_sim')
         st.level = DiagnosticStatus.WARN if self.timed_out else DiagnosticStatus.OK
         st.message = 'motor command timeout: motors stopped' if self.timed_out else 'running'
@@ -261,10 +340,7 @@ class SimNode(Node):
                      KeyValue(key='achieved_real_time_factor', value=f'{self.achieved_rtf:.2f}'),
                      KeyValue(key='requested_real_time_factor', value=f"{self.p['real_time_factor']}"),
                      KeyValue(key='rejected_commands', value=str(self.rejections.total))]
-        arr = DiagnosticArray()
-        arr.header.stamp = Time(seconds=self.plant.time_s).to_msg()
-        arr.status = [st]
-        self.pub_diag.publish(arr)
+        return st
 
 
 def main(args=None):

@@ -1,0 +1,110 @@
+"""An injected wing-angle dropout over DDS: the simulator reports what it injected, the PLL
+detects it on its own (from the missing samples) and marks itself unlocked, and locks again
+once the sensor is back.
+
+The simulated graph from its launch file (sim + control stack), HOVER on the rig; the fault
+comes in through sim_node's `fault_command` parameter, as a user would inject it.
+"""
+import re
+import threading
+import time
+
+import pytest
+
+from robustness.robust_util import Recorder, to_msg_value
+from rostest_util import wait_for
+
+pytestmark = pytest.mark.ros
+
+from diagnostic_msgs.msg import DiagnosticArray  # noqa: E402
+from geometry_msgs.msg import WrenchStamped  # noqa: E402
+from rcl_interfaces.msg import Parameter  # noqa: E402
+from rcl_interfaces.srv import SetParameters  # noqa: E402
+from tiltwing_msgs.msg import FlightMode, WingSync  # noqa: E402
+from tiltwing_msgs.srv import SetMode  # noqa: E402
+from tiltwing_common import qos  # noqa: E402
+
+
+def stamp_s(h):
+    return h.stamp.sec + 1e-9 * h.stamp.nanosec
+
+
+def set_param(node, target, name, value):
+    cli = node.create_client(SetParameters, f'{target}/set_parameters')
+    assert cli.wait_for_service(timeout_sec=30.0)
+    fut = cli.call_async(SetParameters.Request(parameters=[Parameter(name=name, value=to_msg_value(value))]))
+    wait_for(fut.done, 20, what=f'set {name}')
+    return fut.result().results[0]
+
+
+def injected(diag):
+    """[(sim time, {fault key: description})] of the sim's own injected-fault status."""
+    out = []
+    for arr in diag.snapshot():
+        for s in arr.status:
+            if s.name == 'sim: injected faults':
+                out.append((stamp_s(arr.header), {kv.key: kv.value for kv in s.values if '.' in kv.key}))
+    return out
+
+
+def test_dropout_unlocks_the_pll_and_it_relocks_after(ros_graph):
+    g = ros_graph
+    g.launch('tiltwing_control', 'flight.launch.xml', plant='sim')
+    node = g.node('fault_client')
+    sync, diag, mode = Recorder(), Recorder(), Recorder()
+    node.create_subscription(WingSync, 'wing_sync/status', sync, qos.STATUS)
+    node.create_subscription(DiagnosticArray, '/diagnostics', diag, 50)
+    node.create_subscription(FlightMode, 'flight_mode', mode, qos.STATUS)
+    wrench = node.create_publisher(WrenchStamped, 'control/wrench_command', qos.COMMAND)
+    set_mode = node.create_client(SetMode, 'mode_manager/set_mode')
+    g.spin()
+    stop = threading.Event()
+
+    def demand():
+        while not stop.is_set():
+            w = WrenchStamped()
+            w.header.frame_id = 'base_link'
+            w.wrench.force.z = 0.30
+            wrench.publish(w)
+            time.sleep(0.02)
+    th = threading.Thread(target=demand, daemon=True)
+    th.start()
+    try:
+        assert set_mode.wait_for_service(timeout_sec=30.0)
+
+        def hover():
+            fut = set_mode.call_async(SetMode.Request(mode=FlightMode.HOVER))
+            wait_for(fut.done, 10, what='set_mode')
+            return fut.result().accepted
+        wait_for(hover, 40, what='HOVER accepted')
+        wait_for(lambda: sync.snapshot() and sync.snapshot()[-1].locked, 60, what='wing_sync locked')
+        sync.clear()
+        r = set_param(node, '/sim', 'fault_command', 'dropout:left/1.0')
+        assert r.successful, r.reason
+        r = set_param(node, '/sim', 'fault_command', 'dropout:left:3')      # malformed: refused, says why
+        assert not r.successful and 'dropout takes no value' in r.reason
+        # the simulator's ground truth: what it injected and when (simulated time)
+        truth = wait_for(lambda: [d for _, d in injected(diag) if 'dropout.left' in d], 20,
+                         what='the sim reporting the injected dropout')
+        t_on = float(re.search(r'from t=([0-9.]+) s', truth[0]['dropout.left']).group(1))
+        # the stack's own detection: the PLL loses the left wing's estimate and unlocks
+        first_unlocked = wait_for(lambda: next((m for m in sync.snapshot() if not m.locked
+                                                and stamp_s(m.header) >= t_on), None), 20,
+                                  what='wing_sync/status unlocked after the dropout')
+        detect_s = stamp_s(first_unlocked.header) - t_on
+        # ... and locks again once samples are back (the dropout lasted 1 s)
+        relocked = wait_for(lambda: next((m for m in sync.snapshot() if m.locked
+                                          and stamp_s(m.header) > t_on + 1.0), None), 60,
+                            what='wing_sync locked again after the dropout')
+        relock_s = stamp_s(relocked.header) - (t_on + 1.0)
+        print(f'\ndropout: injected at t={t_on:.3f} s, PLL unlocked after {detect_s * 1e3:.0f} ms, '
+              f'locked again {relock_s:.2f} s after the sensor returned')
+        assert 0.0 <= detect_s <= 1.0, detect_s    # before the sensor came back
+        # the injected-fault status ends when the dropout does
+        wait_for(lambda: injected(diag) and not injected(diag)[-1][1], 20, what='the injected-fault status cleared')
+    finally:
+        stop.set()
+        th.join(timeout=2.0)
+    for p in g.group.procs:
+        assert p.returncode is None, (p.label, p.output()[-2000:])
+    assert "fault_command 'dropout:left/1.0': injected dropout left" in g.output('sim')
