@@ -285,6 +285,41 @@ def test_blending_blends_the_effectiveness_not_the_outputs():
     assert np.max(np.abs(x - 0.5 * (a0.actuators + a1.actuators))) > 1e-3
 
 
+SIGMAS = np.linspace(0.05, 1.0, 20)
+
+
+@pytest.mark.parametrize('direction', ['spin_up', 'stop'])
+def test_idle_blend_is_consistent_and_never_overshoots(direction):
+    """IDLE <-> HOVER: the blended model is the flapping physics (IDLE is it with a zero box),
+    so what the allocator reports is what the units make, small demands are met exactly for
+    every sigma from 0.1 on, and a demand beyond the blended box is met partly with its own
+    sign on the kept axes (roll, pitch) -- never overshot (it was, by 1/sigma, with a zero IDLE
+    Jacobian under a non-zero IDLE output)."""
+    m = mixer()
+    g, unit = m.config.geometry, m.config.unit
+    feasible = [(-0.05e-3, 0.04e-3, 0.0), (0.4e-3, 0.0, 0.0), (0.0, -0.15e-3, 0.0), (0.0, 0.0, 0.3e-3),
+                (0.3e-3, 0.1e-3, -0.1e-3)]
+    too_big = [(5e-3, -5e-3, 10e-3), (-8e-3, 6e-3, 0.0)]
+    for s in SIGMAS:
+        mode, target, sigma = (IDLE, HOVER, s) if direction == 'spin_up' else (HOVER, IDLE, 1.0 - s)
+        for dm in feasible + too_big:
+            m.reset()
+            a = m.allocate([HOVER_THRUST, *dm], None, mode, target, sigma=sigma)
+            made = flapping_body_wrench(g, unit, a.actuators)[3:]
+            np.testing.assert_allclose(a.achieved[1:], made, atol=1e-12)      # reported = physics
+            dmv = np.array(dm)
+            for i in (0, 1):                                                  # roll, pitch: kept axes
+                assert made[i] * dmv[i] >= -1e-9, (s, dm, made)
+                assert abs(made[i]) <= abs(dmv[i]) * (1 + 1e-3) + 1e-9, (s, dm, made)
+            if dm in feasible and s >= 0.1:
+                np.testing.assert_allclose(made, dmv, atol=1e-3 * np.max(np.abs(dmv)))
+                assert np.max(np.abs(a.unallocated[1:])) < 1e-3 * np.max(np.abs(dmv))
+    # The issue's case: at sigma 0.1 the old blend produced (0.59, -0.03, 0.11) mN m.
+    m.reset()
+    a = m.allocate([HOVER_THRUST, -0.05e-3, 0.04e-3, 0.0], None, IDLE, HOVER, sigma=0.1)
+    np.testing.assert_allclose(np.array(a.achieved[1:]) * 1e3, [-0.05, 0.04, 0.0], atol=1e-4)
+
+
 def test_entering_glide_ramps_the_motors_down_through_the_bounds():
     m = mixer()
     us = [m.allocate(_d(), None, HOVER, GLIDE, sigma=s).motor[0] for s in np.linspace(0, 1, 11)]

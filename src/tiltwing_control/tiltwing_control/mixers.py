@@ -489,11 +489,11 @@ class Mixer:
     def jacobian(self, model: ModeModel, x: np.ndarray, step: float = 1e-6) -> np.ndarray:
         """Effectiveness matrix dy/dx (4x4) of ``model`` at ``x`` (central differences).
 
-        Glide has no motor columns (the motors are not its actuators)."""
+        Glide has no motor columns (the motors are not its actuators). IDLE is the flapping
+        physics with a zero box, so its Jacobian is the flapping one: output and Jacobian must
+        come from the same model, or a blend with it overshoots by 1/sigma."""
         jac = np.zeros((4, 4))
-        cols = (2, 3) if model.kind in ('glide', 'idle') else range(4)
-        if model.kind == 'idle':
-            return jac
+        cols = (2, 3) if model.kind == 'glide' else range(4)
         for j in cols:
             dx = np.zeros(4)
             dx[j] = step
