@@ -36,7 +36,9 @@ def test_stiction_holds_below_breakaway_and_releases_above():
     plant, dpsi = _run({}, (above, -above), 0.5)
     assert dpsi[0] > 1.0 and dpsi[1] < -1.0                   # moves, both directions
     # the wing pitch is still free while the crank is stuck (gravity, wind act on it)
-    plant, _ = _run({'wind_mps': (-6.0, 0.0, 0.0)}, (below, below), 0.3, tilt=(0.6, 0.6))
+    # (at mid-stroke, where the head wind loads the wing broadside)
+    plant, _ = _run({'wind_mps': (-6.0, 0.0, 0.0), 'mechanism.initial_crank_rad': (0.0, 0.0)},
+                    (below, below), 0.3, tilt=(0.6, 0.6))
     assert all(plant._stuck) and abs(plant._th[0]) == pytest.approx(plant.params.wing.pitch_limit_rad)
 
 

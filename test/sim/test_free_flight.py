@@ -93,17 +93,19 @@ def test_free_fall_and_imu_specific_force():
     assert o.velocity_world_mps[2] == pytest.approx(-g * 0.5, rel=1e-9)
     assert o.position_m[2] == pytest.approx(-0.5 * g * 0.5 ** 2, rel=0.01)
     assert np.allclose(o.imu_specific_force_mps2, 0.0, atol=1e-9)        # free fall: accelerometer reads 0
-    # resting on the rig / ground reads +g up
+    # resting on the ground (landing gear, started at its static sag) reads +g up
     plant = Plant(SimParams.from_flat({'plant_mode': 'free', 'aero': False, 'body.ground_enabled': True}))
     plant.run(50, (0, 0), (0, 0))
     assert np.allclose(plant.output().imu_specific_force_mps2, (0, 0, g), atol=1e-9)
-    assert plant.output().position_m[2] == 0.0
+    b = plant.params.body
+    assert plant.output().position_m[2] == pytest.approx(b.gear_height_m - b.mass_kg * g / (4 * b.gear_stiffness_n_m), abs=1e-12)
 
 
 def test_lift_acts_along_base_link_z_and_the_wings_mirror():
     # uncontrolled the body is pitch-unstable (it somersaults within ~0.1 s), so look at the
     # body-frame wrench, not at the world trajectory
-    p = SimParams.from_flat({'plant_mode': 'free', 'gravity': False})
+    # started mid-stroke: the window below was chosen for that start
+    p = SimParams.from_flat({'plant_mode': 'free', 'gravity': False, 'mechanism.initial_crank_rad': (0.0, 0.0)})
     plant = Plant(p)
     Fs = []
     for i in range(500):

@@ -76,6 +76,10 @@ class MechanismParams(_Validated):
     zero_offset_rad: Tuple[float, float] = _p((0.0, 0.0), 'rad', 'mid-stroke offset phi_0 per wing (left, right); prototype -5 deg (+89/-99 deg)', -0.8, 0.8, length=2)
     pinion_diameter_m: float = _p(0.008, 'm', 'pinion pitch diameter d_pinion (design helper Eq. 2 only; assumed 16 teeth x module 0.5)', 0.001, 0.05)
     output_inertia_kgm2: float = _p(2e-8, 'kg m^2', 'pinion + wing joint + magnet + rack/yoke, referred to the flapping axis', 0.0, 1e-4)
+    initial_crank_rad: Tuple[float, float] = _p((math.pi / 2, math.pi / 2), 'rad',
+                                                'crank angle psi at start and Plant.reset, per wing (left, right); pi/2 parks the wings '
+                                                'at the front stroke reversal (phi = phi_0 + A/2), as a robot rests; 0 is mid-stroke',
+                                                -2 * math.pi, 2 * math.pi, length=2)
 
 
 @dataclass(frozen=True)
@@ -110,7 +114,19 @@ class BodyParams(_Validated):
     d_z_m: float = _p(0.030, 'm', 'height D_z of the units above the centre of mass', -0.2, 0.2)
     inertia_kgm2: Tuple[float, float, float] = _p((2.99e-5, 2.54e-5, 1.72e-5), 'kg m^2',
                                                   'principal inertia (Ixx, Iyy, Izz) about the CoM, base_link axes (plant.body_inertia_estimate, sim_model.md)', 1e-8, 1.0, length=3)
-    ground_enabled: bool = _p(False, '-', 'free mode: inelastic ground plane at z = 0 of odom')
+    ground_enabled: bool = _p(False, '-', 'free mode: ground plane at z = 0 of odom, touched by the landing gear '
+                              '(spring-damper feet with Coulomb friction, sim_model.md); the start pose rests on it')
+    gear_half_length_m: float = _p(0.030, 'm', 'landing gear: feet at x = +-this (base_link; assumed, the paper gives no gear)', 0.0, 0.5)
+    gear_half_width_m: float = _p(0.030, 'm', 'landing gear: feet at y = +-this (base_link)', 0.0, 0.5)
+    gear_height_m: float = _p(0.045, 'm', 'landing gear: feet this far below the centre of mass (below the 39 mm battery box)', 0.001, 0.5)
+    gear_top_m: float = _p(0.045, 'm', 'hull points at z = +this above the centre of mass (same x, y as the feet): what touches '
+                           'the ground when the body lands upside down (the wings do not collide)', 0.0, 0.5)
+    gear_stiffness_n_m: float = _p(200.0, 'N/m', 'contact stiffness per foot, normal and tangential (4 feet: 0.37 mm static sag)', 1.0, 1e6)
+    gear_damping_ns_m: float = _p(1.0, 'N s/m', 'contact damping per foot, normal and tangential (damping ratio 0.41 of the bounce)', 0.0, 1e4)
+    gear_friction: float = _p(0.6, '-', 'Coulomb friction coefficient foot/ground (static = sliding)', 0.0, 5.0)
+    launch_cradle: bool = _p(False, '-', 'with ground_enabled: the body starts held in a launch cradle (pose fixed) that lets go '
+                             'at the first stroke reversal of the parked crank after a crank cycle whose mean aerodynamic lift exceeded '
+                             'the weight (take-off without attitude control on the ground; the gear alone lets the body rock over)')
 
 
 @dataclass(frozen=True)

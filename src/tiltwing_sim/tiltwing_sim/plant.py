@@ -11,7 +11,7 @@ API (what the ROS node calls; pure Python, no rclpy)::
     out = plant.output(detail=False)         # PlantOutput: named, unit-suffixed numpy fields
     plant.time_s                             # simulated time (s), = steps * dt_s
     plant.wind_mps = (-6.0, 0.0, 0.0)        # settable air velocity (odom; rig: base_link axes)
-    plant.reset(position_m=(0, 0, 1))        # new initial state (same params)
+    plant.reset(position_m=(0, 0, 1))        # new initial state (same params; crank from mechanism.initial_crank_rad)
     plant.unit_wrench()                      # (2, 6) aerodynamic [F, T] per unit, frame S (cheap)
     plant.term_wrenches()                    # (5, 2, 6) total / drag / lift / rotational / added mass
 
@@ -185,7 +185,20 @@ class Plant:
         self._mass = b.mass_kg
         self._I = tuple(b.inertia_kgm2)
         self._o = ((0.0, b.d_y_m, b.d_z_m), (0.0, -b.d_y_m, b.d_z_m))
-        self._ground = b.ground_enabled
+        self._ground = self._free and b.ground_enabled
+        self._cradle = self._ground and b.launch_cradle
+        if self._ground:
+            amp, f_hz, lo, hi = gear_stability(p)
+            if amp >= 1.0:
+                raise ValueError(
+                    f'body.gear_damping_ns_m = {b.gear_damping_ns_m:g} N s/m with body.gear_stiffness_n_m = '
+                    f'{b.gear_stiffness_n_m:g} N/m: the ground contact is unstable at dt_s = {p.dt_s:g} s (fastest '
+                    f'contact mode {f_hz:.0f} Hz); allowed damping for this stiffness and step: '
+                    + (f'[{lo:.3g}, {hi:.3g}] N s/m' if lo is not None else 'none (soften the gear or reduce dt_s)'))
+            a, w_, h_, top = b.gear_half_length_m, b.gear_half_width_m, b.gear_height_m, b.gear_top_m
+            xy = np.array([(a, w_), (a, -w_), (-a, w_), (-a, -w_)])
+            self._gear_pts = np.vstack([np.column_stack([xy, np.full(4, -h_)]), np.column_stack([xy, np.full(4, top)])])
+            self._gear_reach = float(np.linalg.norm(self._gear_pts, axis=1).max())
         self._couple = self._free and p.wing_inertia_coupling
         self._mR2 = m * self._R2
         # added-mass inertia about the flapping axis per cos^2(theta) (matches aero's phiddot term)
@@ -210,9 +223,18 @@ class Plant:
     def time_s(self) -> float:
         return self._k * self.dt_s
 
-    def reset(self, position_m=(0.0, 0.0, 0.0), orientation_xyzw=(0.0, 0.0, 0.0, 1.0),
+    def reset(self, position_m=None, orientation_xyzw=(0.0, 0.0, 0.0, 1.0),
               velocity_world_mps=(0.0, 0.0, 0.0), angular_velocity_body_rad_s=(0.0, 0.0, 0.0),
-              crank_rad=(0.0, 0.0), pitch_rad=(0.0, 0.0), tilt_rad=(0.0, 0.0)):
+              crank_rad=None, pitch_rad=(0.0, 0.0), tilt_rad=(0.0, 0.0)):
+        """New initial state.
+
+        crank_rad None: ``mechanism.initial_crank_rad`` (wings parked at a reversal).
+        position_m None: the origin, or with ``body.ground_enabled`` resting on the landing
+        gear (lowest contact point at the static sag below z = 0); a pose that puts a
+        contact point more than 1 mm into the ground raises ValueError.
+        """
+        if crank_rad is None:
+            crank_rad = self.params.mechanism.initial_crank_rad
         self._k = 0
         self._psi = [float(crank_rad[0]), float(crank_rad[1])]
         self._psid = [0.0, 0.0]
@@ -241,6 +263,29 @@ class Plant:
         n = math.sqrt(w * w + x * x + y * y + z * z)
         self._q = (w / n, x / n, y / n, z / n)
         self._R = _quat_to_rot(self._q)
+        if self._ground:
+            Rm = np.array(self._R)
+            lowest = float((self._gear_pts @ Rm.T)[:, 2].min())
+            sag = self._mass * G0 / (4.0 * self.params.body.gear_stiffness_n_m)
+            if position_m is None:
+                position_m = (0.0, 0.0, -lowest - sag)
+            elif float(position_m[2]) + lowest < -1e-3:
+                raise ValueError(f'position_m: z = {float(position_m[2]):g} m puts the landing gear '
+                                 f'{-(float(position_m[2]) + lowest) * 1e3:.1f} mm into the ground; allowed z >= '
+                                 f'{-lowest - 1e-3:.4f} m for this orientation (body.ground_enabled)')
+            self._anchor = np.zeros((len(self._gear_pts), 2))
+            self._touch = np.zeros(len(self._gear_pts), dtype=bool)
+        elif position_m is None:
+            position_m = (0.0, 0.0, 0.0)
+        self._contact = ((0.0, 0.0, 0.0), (0.0, 0.0, 0.0))
+        # launch cradle: held until a whole crank cycle of the left wing (from the parked angle)
+        # had a mean aerodynamic lift above the weight; lets go at the end of that cycle
+        self._held = self._cradle
+        self._release_s = None
+        self._lift_impulse = 0.0
+        self._lift_t0 = 0.0
+        self._lift_cycles = 0
+        self._psi_ref = self._psi[0]
         self._x = tuple(float(v) for v in position_m)
         self._v = tuple(float(v) for v in velocity_world_mps)
         self._w = tuple(float(v) for v in angular_velocity_body_rad_s)
@@ -684,6 +729,17 @@ class Plant:
         Tw0 = r00 * tx + r01 * ty + r02 * tz
         Tw1 = r10 * tx + r11 * ty + r12 * tz
         Tw2 = r20 * tx + r21 * ty + r22 * tz
+        if self._held:
+            self._hold_in_cradle(Fw2 + M * self._g, dt)   # aerodynamic lift only
+            return
+        if self._ground:
+            (c0, c1, c2), (d0, d1, d2) = self._contact = self._contact_wrench()
+            Fw0 += c0
+            Fw1 += c1
+            Fw2 += c2
+            Tw0 += d0
+            Tw1 += d1
+            Tw2 += d2
         (P0, P1, P2), (v0, v1, v2) = self._P, self._v
         L0, L1, L2 = self._L
         # dL/dt about the moving CoM = T - v x P (exactly cancels in L + x x P)
@@ -723,15 +779,93 @@ class Plant:
              (P[1] - (r10 * px + r11 * py + r12 * pz)) / M,
              (P[2] - (r20 * px + r21 * py + r22 * pz)) / M)
         L = (L0, L1, L2)
-        if self._ground and x[2] <= 0.0 and v[2] <= 0.0:
-            # resting on the ground: inelastic, no sliding, no rotation
-            x = (x[0], x[1], 0.0)
-            v = (0.0, 0.0, 0.0)
-            P = _mv(R, (px, py, pz))
-            w = (0.0, 0.0, 0.0)
-            L = _mv(R, (hx, hy, hz))
         self._v_prev = self._v
         self._q, self._R, self._x, self._v, self._w, self._P, self._L = q, R, x, v, w, P, L
+
+    _NO_CONTACT = ((0.0, 0.0, 0.0), (0.0, 0.0, 0.0))
+
+    def _hold_in_cradle(self, lift_n, dt):
+        """Body held at its pose (the cradle takes every load); decide the release."""
+        self._lift_impulse += lift_n * dt
+        n = int(abs(self._psi[0] - self._psi_ref) // (2.0 * math.pi))
+        if n > self._lift_cycles:
+            t = (self._k + 1) * dt
+            if self._lift_impulse / (t - self._lift_t0) > self._mass * G0:
+                self._held = False
+                self._release_s = t
+            self._lift_impulse, self._lift_t0, self._lift_cycles = 0.0, t, n
+        (px, py, pz), (hx, hy, hz) = self._internal_momentum()
+        self._v_prev = self._v
+        self._v = self._w = (0.0, 0.0, 0.0)
+        self._P = _mv(self._R, (px, py, pz))
+        self._L = _mv(self._R, (hx, hy, hz))
+
+    @property
+    def cradle_release_s(self):
+        """Simulated time (s) at which the launch cradle let go, or None (not released / no cradle)."""
+        return self._release_s
+
+    @property
+    def held_in_cradle(self) -> bool:
+        return self._held
+
+    def _contact_wrench(self):
+        """Landing-gear contact: force and torque about the CoM (odom axes) at the current state.
+
+        Each contact point (4 feet, 4 hull points) below z = 0 gets a spring-damper normal
+        force (no adhesion) and a tangential spring-damper to the point where it touched down
+        (static friction without drift), capped at mu F_n (Coulomb sliding: the anchor
+        follows).  Explicit, like the rest of the body step; Plant() refuses a stiffness and
+        damping that are unstable at dt_s (gear_stability)."""
+        x = self._x
+        if x[2] > self._gear_reach:           # no point can touch: skip the numpy work
+            if self._touch.any():
+                self._touch[:] = False
+            return self._NO_CONTACT
+        Rm = np.array(self._R)
+        r = self._gear_pts @ Rm.T                    # lever arms, odom axes
+        z = r[:, 2] + x[2]
+        idx = np.flatnonzero(z < 0.0)
+        touch = self._touch
+        if idx.size == 0:
+            touch[:] = False
+            return self._NO_CONTACT
+        b = self.params.body
+        k, c = b.gear_stiffness_n_m, b.gear_damping_ns_m
+        r, z = r[idx], z[idx]
+        wx, wy, wz = _mv(self._R, self._w)
+        # point velocities v + w x r, as r @ W
+        vel = r @ np.array(((0.0, wz, -wy), (-wz, 0.0, wx), (wy, -wx, 0.0))) + self._v
+        new = idx[~touch[idx]]
+        anchor = self._anchor
+        pos_xy = r[:, :2] + x[:2]
+        anchor[new] = pos_xy[~touch[idx]]
+        touch[:] = False
+        touch[idx] = True
+        F = np.empty((idx.size, 3))
+        fn = np.maximum(-k * z - c * vel[:, 2], 0.0)
+        F[:, 2] = fn
+        ft = -k * (pos_xy - anchor[idx]) - c * vel[:, :2]
+        mag = np.hypot(ft[:, 0], ft[:, 1])
+        lim = b.gear_friction * fn
+        slip = mag > lim
+        if slip.any():
+            ft[slip] *= (lim[slip] / mag[slip])[:, None]
+            anchor[idx[slip]] = pos_xy[slip] + ft[slip] / k   # sliding: the anchor follows
+        F[:, :2] = ft
+        Fs = F.sum(axis=0)
+        T = (r[:, (1, 2, 0)] * F[:, (2, 0, 1)] - r[:, (2, 0, 1)] * F[:, (1, 2, 0)]).sum(axis=0)
+        return (float(Fs[0]), float(Fs[1]), float(Fs[2])), (float(T[0]), float(T[1]), float(T[2]))
+
+    @property
+    def ground_contact_world(self):
+        """Landing-gear contact of the last step: (force N, torque about the CoM N m), odom axes."""
+        return self._contact
+
+    @property
+    def ground_contact_points(self):
+        """Number of landing-gear points touching the ground after the last step's contact evaluation."""
+        return int(np.count_nonzero(self._touch)) if self._ground else 0
 
     # ------------------------------------------------------------------ outputs
     @property
@@ -893,6 +1027,40 @@ class Plant:
             angular_velocity_body_rad_s=A[63:66], imu_specific_force_mps2=f_i, imu_angular_velocity_rad_s=w_i,
             linear_momentum_world_ns=A[72:75], angular_momentum_world_nms=A[75:78],
         )
+
+
+def gear_stability(params: SimParams):
+    """Explicit-step stability of the landing-gear contact, resting level on its 4 feet.
+
+    Linearised contact modes (6x6: stiffness of the feet, normal and tangential, against
+    the body's mass and inertia); with damping proportional to stiffness (c/k per foot)
+    each mode is s^2 + (c/k) w^2 s + w^2 = 0, and an explicit step amplifies it by
+    |1 + s dt|.  Returns (largest amplification, fastest mode Hz, lowest and highest
+    stable damping N s/m for this stiffness and step, or None, None).
+    """
+    b, dt = params.body, params.dt_s
+    k = b.gear_stiffness_n_m
+    K = np.zeros((6, 6))
+    for sx in (1.0, -1.0):
+        for sy in (1.0, -1.0):
+            px, py, pz = sx * b.gear_half_length_m, sy * b.gear_half_width_m, -b.gear_height_m
+            # foot velocity = v + w x p = J [v; w]
+            J = np.array([[1, 0, 0, 0, pz, -py], [0, 1, 0, -pz, 0, px], [0, 0, 1, py, -px, 0]], dtype=float)
+            K += k * J.T @ J
+    Minv = np.diag(1.0 / np.array([b.mass_kg] * 3 + list(b.inertia_kgm2)))
+    w2 = np.linalg.eigvals(Minv @ K).real
+    w2 = w2[w2 > 1e-9]
+
+    def amplification(c):
+        beta = c / k
+        s = [np.roots([1.0, beta * x, x]) for x in w2]
+        return float(max(abs(1.0 + r * dt) for roots in s for r in roots))
+
+    amp = amplification(b.gear_damping_ns_m)
+    grid = np.geomspace(1e-4, 1e4, 161) * k * dt
+    ok = [c for c in grid if amplification(c) < 1.0]
+    lo, hi = (float(min(ok)), float(max(ok))) if ok else (None, None)
+    return amp, float(np.sqrt(w2.max()) / (2 * math.pi)), lo, hi
 
 
 def body_inertia_estimate(params: SimParams = None, unit_mass_kg: float = 0.0055,
