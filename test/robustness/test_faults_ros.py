@@ -97,8 +97,9 @@ def test_dropout_unlocks_the_pll_and_it_relocks_after(ros_graph):
                                           and stamp_s(m.header) > t_on + 1.0), None), 60,
                             what='wing_sync locked again after the dropout')
         relock_s = stamp_s(relocked.header) - (t_on + 1.0)
+        modes = [(m.mode, m.target_mode) for m in mode.snapshot()]
         print(f'\ndropout: injected at t={t_on:.3f} s, PLL unlocked after {detect_s * 1e3:.0f} ms, '
-              f'locked again {relock_s:.2f} s after the sensor returned')
+              f'locked again {relock_s:.2f} s after the sensor returned; flight_mode seen: {modes}')
         assert 0.0 <= detect_s <= 1.0, detect_s    # before the sensor came back
         # the injected-fault status ends when the dropout does
         wait_for(lambda: injected(diag) and not injected(diag)[-1][1], 20, what='the injected-fault status cleared')
@@ -108,3 +109,66 @@ def test_dropout_unlocks_the_pll_and_it_relocks_after(ros_graph):
     for p in g.group.procs:
         assert p.returncode is None, (p.label, p.output()[-2000:])
     assert "fault_command 'dropout:left/1.0': injected dropout left" in g.output('sim')
+
+
+def test_sim_node_applies_actuator_and_sensor_faults(ros_graph, tmp_path):
+    """The plumbing of each kind in sim_node, seen on the plant boundary (sim alone)."""
+    from sensor_msgs.msg import JointState
+    from std_msgs.msg import Float64MultiArray
+    overrides = tmp_path / 'o.yaml'
+    overrides.write_text('/**:\n  ros__parameters:\n    command_timeout_s: 30.0\n'
+                         '    fault_schedule: "weak_motor:right:0.0@0.5"\n')
+    ros_graph.launch('tiltwing_sim', 'sim.launch.xml', plant_mode='rig', real_time_factor='2.0',
+                     overrides=str(overrides))
+    node = ros_graph.node('fault_plumbing')
+    js, diag = Recorder(), Recorder()
+    node.create_subscription(JointState, 'wings/joint_states', js, qos.SENSOR)
+    node.create_subscription(DiagnosticArray, '/diagnostics', diag, 50)
+    motor = node.create_publisher(Float64MultiArray, 'actuators/motor_command', qos.COMMAND)
+    tilt = node.create_publisher(Float64MultiArray, 'actuators/tilt_command', qos.COMMAND)
+    ros_graph.spin()
+    wait_for(lambda: js.snapshot() and motor.get_subscription_count(), 30, what='sim up')
+
+    def joints(m):
+        return dict(zip(m.name, m.position))
+
+    def settle(s=1.0):
+        wait_for(js.snapshot, 30, what='joint states')
+        t_end = stamp_s(js.snapshot()[-1].header) + s
+        wait_for(lambda: stamp_s(js.snapshot()[-1].header) >= t_end, 30, what=f'{s} s of simulated time')
+    motor.publish(Float64MultiArray(data=[0.8, 0.8]))
+    tilt.publish(Float64MultiArray(data=[0.3, 0.3]))
+    settle(1.5)
+    js.clear()
+    settle(0.5)
+    flaps = [joints(m) for m in js.snapshot()]
+    # scheduled weak_motor right x0: the right wing stands still, the left one flaps
+    assert max(f['left_flap'] for f in flaps) - min(f['left_flap'] for f in flaps) > 2.0
+    assert max(f['right_flap'] for f in flaps) - min(f['right_flap'] for f in flaps) < 0.05
+    assert 'weak_motor.right' in injected(diag)[-1][1]
+    # stuck left tilt servo: it stays at 0.3 while the right one follows the new command
+    assert set_param(node, '/sim', 'fault_command', 'tilt_stuck:left').successful
+    tilt.publish(Float64MultiArray(data=[-0.3, -0.3]))
+    settle(1.0)
+    last = joints(js.snapshot()[-1])
+    assert last['left_tilt'] == pytest.approx(0.3, abs=0.02) and last['right_tilt'] == pytest.approx(-0.3, abs=0.02)
+    # freeze the left angle: constant, velocity 0; drop the right one: absent
+    assert set_param(node, '/sim', 'fault_command', 'freeze:left').successful
+    assert set_param(node, '/sim', 'fault_command', 'dropout:right').successful
+    settle(0.2)
+    js.clear()
+    settle(0.3)
+    msgs = js.snapshot()
+    assert msgs and all('right_flap' not in m.name for m in msgs)
+    left = {round(joints(m)['left_flap'], 12) for m in msgs}
+    assert len(left) == 1
+    assert all(m.velocity[list(m.name).index('left_flap')] == 0.0 for m in msgs)
+    keys = set(injected(diag)[-1][1])
+    assert {'freeze.left', 'dropout.right', 'tilt_stuck.left', 'weak_motor.right'} <= keys, keys
+    # clear: both angles back and moving, the tilts follow the command again
+    assert set_param(node, '/sim', 'fault_command', 'clear').successful
+    settle(1.0)
+    last = joints(js.snapshot()[-1])
+    assert {'left_flap', 'right_flap'} <= set(last) and last['left_tilt'] == pytest.approx(-0.3, abs=0.02)
+    wait_for(lambda: injected(diag) and not injected(diag)[-1][1], 10, what='no injected fault reported')
+    assert ros_graph.group.procs[0].returncode is None
