@@ -71,3 +71,11 @@ def test_throttle_sweep_lift_nearly_linear_and_quadratic_in_frequency():
     assert r2 > 0.99                              # "nearly linear response"
     k = np.sum(lift * f ** 2) / np.sum(f ** 4)   # lift ~ k f^2 ("characteristic quadratic")
     assert np.allclose(lift, k * f ** 2, rtol=0.10)
+
+
+def test_glide_wing_held_at_zero_dihedral_lifts_in_the_head_wind():
+    """Paper's glide test: held at phi_0 (not at the parked reversal), 6 m/s head wind."""
+    g25, g45 = (study.glide_point(SimParams(), math.radians(b)) for b in (25, 45))
+    assert g25.lift_n > g45.lift_n > 0.03                     # lift falls toward zero angle of attack
+    assert g25.pitch_rad == pytest.approx(SimParams().wing.pitch_limit_rad)   # blown onto its stop
+    assert g25.glide_ratio > 1.5

@@ -297,7 +297,7 @@ def glide_point(params: SimParams = None, tilt_rad: float = math.radians(40), ai
     p = params if params is not None else SimParams()
     p = dataclasses.replace(p, plant_mode='rig', motor_model='ideal', wind_mps=(-airspeed_mps, 0.0, 0.0)).validate()
     plant = Plant(p)
-    plant.reset(tilt_rad=(tilt_rad, tilt_rad))
+    plant.reset(crank_rad=(0.0, 0.0), tilt_rad=(tilt_rad, tilt_rad))   # at phi_0, not the parked reversal
     dt = p.dt_s
     plant.run(int(settle_s / dt), (0.0, 0.0), (tilt_rad, tilt_rad))
     n = int(average_s / dt)
