@@ -140,9 +140,30 @@ def _sweep(kind: str, a, plot_dir):
         rows.append({'x': x, **r.as_json(), 'thrust_n': study.thrust_vector(r), 'power_w': float(r.mean_power_w[0])})
         print(f'  {x:>18g}  {r.frequency_hz[0]:6.2f} {f[0]:+8.4f} {f[1]:+8.4f} {f[2]:+8.4f} {study.thrust_vector(r):8.4f}'
               f' {t[0]:+8.2f} {t[1]:+8.2f} {t[2]:+8.2f} {r.mean_power_w[0]:6.2f}')
+    _print_sweep_summary(kind, xs, res)
     if plot_dir:
         _plot_sweep(kind, xs, res, xlabel, os.path.join(plot_dir, f'sweep_{kind}.png'))
     return rows
+
+
+def _print_sweep_summary(kind, xs, res):
+    """The paper's claims about each sweep, as numbers (validation table of sim_model.md)."""
+    F = np.array([r.force(0) for r in res])
+    if kind == 'tilt':
+        b = np.radians(xs)
+        T = np.array([study.thrust_vector(r) for r in res])
+        c, s_ = np.abs(np.cos(b)) > 0.2, np.abs(np.sin(b)) > 0.2      # ratios where the reference is not ~0
+        rz, ry = F[c, 2] / (T[c] * np.cos(b[c])), F[s_, 1] / (-T[s_] * np.sin(b[s_]))
+        print(f'  thrust F_T {T.min():.4f}..{T.max():.4f} N (+-{50 * (T.max() - T.min()) / T.mean():.2f} %);'
+              f' F_z/(F_T cos b) {rz.min():.3f}..{rz.max():.3f}; F_y/(-F_T sin b) {ry.min():.3f}..{ry.max():.3f}')
+    elif kind == 'throttle':
+        u, lift = np.array(xs, dtype=float), F[:, 2]
+        f = np.array([r.frequency_hz[0] for r in res])
+        fit = np.polyfit(u, lift, 1)
+        r2 = 1 - np.sum((np.polyval(fit, u) - lift) ** 2) / np.sum((lift - lift.mean()) ** 2)
+        k = np.sum(lift * f ** 2) / np.sum(f ** 4)
+        print(f'  lift vs throttle: linear fit R^2 = {r2:.4f}; lift vs frequency: k f^2 with k = {k * 1e3:.3f} mN/Hz^2,'
+              f' largest deviation {100 * np.max(np.abs(lift / (k * f ** 2) - 1)):.1f} %')
 
 
 def _plot_sweep(kind, xs, res, xlabel, path):
