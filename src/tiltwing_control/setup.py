@@ -27,6 +27,7 @@ setup(
             'mode_manager = tiltwing_control.mode_manager_node:main',
             'dihedral_servo = tiltwing_control.dihedral_servo_node:main',
             'attitude_controller = tiltwing_control.attitude_node:main',
+            'mission = tiltwing_control.mission_node:main',
         ],
     },
 )
