@@ -25,6 +25,7 @@ setup(
         'console_scripts': [
             'sim_node = tiltwing_sim.sim_node:main',
             'aero_study = tiltwing_sim.aero_study:main',
+            'ground_study = tiltwing_sim.ground_study:main',
             'rig_experiments = tiltwing_sim.rig_experiments:main',
         ],
     },

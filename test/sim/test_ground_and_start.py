@@ -153,3 +153,13 @@ def test_bad_ground_settings_are_refused():
     plant = Plant(SimParams.from_flat(GROUND))
     with pytest.raises(ValueError, match=r'position_m: z = 0 m puts the landing gear 45.0 mm into the ground'):
         plant.reset(position_m=(0.0, 0.0, 0.0))
+
+
+def test_ground_study_cli(capsys):
+    from tiltwing_sim import ground_study
+    assert ground_study.main(['--throttle', '0.85']) == 0
+    out = capsys.readouterr().out
+    for tag in ('(a) resting', '(b) level drop', '(c) 1 s ramp', '(d) launch cradle', '(e) motors cut'):
+        assert tag in out
+    with pytest.raises(SystemExit):
+        ground_study.main(['--throttle', '1.5'])
