@@ -218,3 +218,81 @@ def test_glide_from_idle_only_when_allowed():
 def test_bad_config():
     with pytest.raises(ValueError, match='stop_s'):
         ModeConfig(stop_s=-1.0)
+
+
+# ----------------------------------------------------------------------------- stale inputs
+SYNC_STALE = ModeInputs(feedback_ok=True, pll_locked=False, sync_fresh=False)
+NOFB_LOCKED_STALE = ModeInputs(feedback_ok=False, pll_locked=False, sync_fresh=True)
+
+
+@pytest.mark.parametrize('bad,why', [(NOFB_LOCKED_STALE, 'wings/joint_states'), (SYNC_STALE, 'wing_sync/status')])
+def test_hover_with_stale_inputs_holds_trim_and_symmetric_throttle(bad, why):
+    m, t = hovering()
+    st = m.update(t + 0.01, LOCKED)
+    assert st.degraded == '' and st.allocate_moments
+    st = m.update(t + 0.02, bad)
+    # At once: thrust only (the mixer then holds the tilts at the trim, the throttle
+    # symmetric), still HOVER, the reason named, and the PLL keeps its trims.
+    assert st.mode == HOVER and not st.allocate_moments and why in st.degraded
+    assert st.motor_owner == 'mixer' and st.sync_enabled
+    assert any('degraded' in e for e in st.events)
+    st, t2 = run(m, t + 0.02, t + 3.0, bad)
+    assert st.mode == HOVER and not st.allocate_moments      # held, no timeout drops it
+    st = m.update(t2 + 0.01, LOCKED)
+    assert st.degraded == '' and st.allocate_moments and any('normal operation' in e for e in st.events)
+
+
+def test_hover_with_a_lost_lock_degrades_after_the_lock_timeout_only():
+    """A short unlock (a roll-priority release) is normal; one longer than lock_timeout_s is not."""
+    m, t = hovering(ModeConfig(lock_timeout_s=2.0))
+    st, t = run(m, t, t + 1.9, OK)                 # fresh status, unlocked, for 1.9 s
+    assert st.allocate_moments and st.degraded == ''
+    st = m.update(t + 0.01, LOCKED)                # locked again: the clock restarts
+    st, t = run(m, t + 0.01, t + 1.9, OK)
+    assert st.allocate_moments
+    st, t = run(m, t, t + 0.2, OK)                 # now 2.1 s unlocked
+    assert not st.allocate_moments and 'PLL unlocked' in st.degraded
+    st = m.update(t + 0.01, LOCKED)
+    assert st.allocate_moments
+
+
+def test_directional_with_stale_inputs_blends_back_to_hover():
+    m, t = hovering()
+    assert m.request(DIRECTIONAL, t, LOCKED)[0]
+    st, t = run(m, t, t + 1.6, LOCKED)
+    assert st.mode == DIRECTIONAL and st.phase == 'steady'
+    st = m.update(t + 0.01, SYNC_STALE)
+    assert st.target_mode == HOVER and st.phase == 'blend' and not st.allocate_moments
+    sig = [st.sigma]
+    t += 0.01
+    while st.mode != HOVER:
+        t = round(t + 0.01, 9)
+        st = m.update(t, SYNC_STALE)
+        assert not st.allocate_moments          # no moments on stale data during the blend either
+        sig.append(st.sigma)
+    assert all(b >= a for a, b in zip(sig, sig[1:-1]))   # a ramp, not a jump
+    assert st.mode == HOVER and 'wing_sync/status' in st.degraded
+
+
+def test_glide_with_stale_feedback_takes_the_motors_from_the_servo():
+    m, t = hovering()
+    assert m.request(GLIDE, t, LOCKED)[0]
+    st, t = run(m, t, t + 1.0, OK)
+    st = m.update(t + 0.01, STOPPED)
+    assert st.mode == GLIDE and st.servo_enabled and st.motor_owner == 'servo'
+    st = m.update(t + 0.02, NOFB)
+    assert st.mode == GLIDE and not st.servo_enabled and st.motor_owner == 'none'
+    assert 'wings/joint_states' in st.degraded
+    # The tilts stay the glide model's (mix_from = mix_to = GLIDE): the glide goes on.
+    assert st.mix_from == st.mix_to == GLIDE
+    st = m.update(t + 0.03, STOPPED)
+    assert st.servo_enabled and st.motor_owner == 'servo' and st.degraded == ''
+
+
+def test_idle_and_transitions_are_not_degraded_by_stale_inputs():
+    m = ModeMachine()
+    st = m.update(0.01, NOFB)
+    assert st.degraded == '' and st.mode == IDLE
+    assert m.request(HOVER, 0.02, OK)[0]
+    st = m.update(0.5, SYNC_STALE)                 # spin-up: guarded by its own timeout
+    assert st.degraded == '' and st.phase == 'blend'

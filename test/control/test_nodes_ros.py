@@ -122,6 +122,55 @@ def test_modes_sync_and_glide_over_dds(ros_graph, ns):
     assert 'wrench.torque' in g.output('mode_manager')      # the NaN demand was refused with its field
 
 
+def test_stale_sync_status_in_hover_is_reported_and_handled(ros_graph):
+    """wing_sync dies in HOVER: its status goes stale, the mode manager stays in HOVER with
+    thrust only (tilts at the trim) and says why on /diagnostics (WARN)."""
+    from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+    g = ros_graph
+    procs = {p.label: p for p in g.launch('tiltwing_control', 'flight.launch.xml', plant='sim')}
+    node = g.node('control_stale_client')
+    mode, tilt, diag = Latest(), Latest(), Latest()
+    node.create_subscription(FlightMode, 'flight_mode', mode, qos.STATUS)
+    node.create_subscription(Float64MultiArray, 'actuators/tilt_command', tilt, qos.COMMAND)
+
+    def on_diag(msg):
+        for st in msg.status:
+            if st.name == 'mode_manager':
+                diag(st)
+    node.create_subscription(DiagnosticArray, '/diagnostics', on_diag, 10)
+    wrench_pub = node.create_publisher(WrenchStamped, 'control/wrench_command', qos.COMMAND)
+    client = node.create_client(SetMode, 'mode_manager/set_mode')
+    g.spin()
+    stop = threading.Event()
+
+    def demand():       # a pitch demand: symmetric tilt while the inputs are good
+        while not stop.is_set():
+            w = WrenchStamped()
+            w.wrench.force.z = 0.30
+            w.wrench.torque.y = 0.004
+            wrench_pub.publish(w)
+            time.sleep(0.02)
+    th = threading.Thread(target=demand, daemon=True)
+    th.start()
+    try:
+        wait(lambda: mode.msg is not None, 30.0, 'flight_mode')
+        wait(lambda: call(node, client, FlightMode.HOVER).accepted, 30.0, 'HOVER accepted')
+        wait(lambda: mode.msg.mode == FlightMode.HOVER, 30.0, 'HOVER reported')
+        wait(lambda: tilt.msg is not None and min(tilt.msg.data) > 0.05, 30.0, 'pitch demand tilts both units')
+        assert diag.msg is not None and diag.msg.level == DiagnosticStatus.OK, diag.msg
+        procs['wing_sync'].stop()
+        wait(lambda: diag.msg.level == DiagnosticStatus.WARN, 30.0, 'mode_manager diagnostics WARN')
+        assert 'wing_sync/status stale' in diag.msg.message and 'HOVER' in diag.msg.message
+        values = {kv.key: kv.value for kv in diag.msg.values}
+        assert values['moments_allocated'] == 'False' and values['sync_status_fresh'] == 'False'
+        wait(lambda: max(abs(v) for v in tilt.msg.data) < 1e-6, 30.0, 'tilts back at the hover trim')
+        assert mode.msg.mode == FlightMode.HOVER
+    finally:
+        stop.set()
+        th.join(timeout=2.0)
+    g.stop_processes()
+
+
 def test_bad_parameter_file_is_refused_with_its_name(ros_graph, tmp_path):
     bad = tmp_path / 'bad.yaml'
     bad.write_text('/**/wing_sync:\n  ros__parameters:\n    sync.loop_bandwidth_hz: 500.0\n')

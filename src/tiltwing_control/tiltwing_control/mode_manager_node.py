@@ -13,13 +13,17 @@
   over and its ``glide/servo_motor_command`` is forwarded as the motor demand.
 
 Guards read ``wings/joint_states`` (fresh feedback of both wings, wings stopped) and
-``wing_sync/status`` (PLL lock).
+``wing_sync/status`` (PLL lock). With stale inputs in flight the core's safe behaviour
+applies (``modes.py``: thrust only at the trim in HOVER, back to HOVER from DIRECTIONAL,
+motors off in GLIDE); the reason is published on ``/diagnostics`` (name ``mode_manager``,
+WARN while degraded) at 1 Hz and whenever it changes.
 """
 
 from __future__ import annotations
 
 import math
 
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import WrenchStamped
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
@@ -83,6 +87,8 @@ class ModeManagerNode(Node):
         self.servo_cmd = [0.0, 0.0]
         self.servo_t = None
         self.published_mode = None
+        self.published_degraded = None
+        self.last_state = None
 
         self.create_subscription(WrenchStamped, 'control/wrench_command', self._on_wrench, qos.COMMAND)
         self.create_subscription(JointState, 'wings/joint_states', self._on_joints, qos.SENSOR)
@@ -94,6 +100,8 @@ class ModeManagerNode(Node):
         self.pub_sync = self.create_publisher(Bool, 'control/sync_enable', qos.COMMAND)
         self.pub_servo = self.create_publisher(Bool, 'glide/servo_enable', qos.COMMAND)
         self.pub_unalloc = self.create_publisher(WrenchStamped, 'control/unallocated_wrench', qos.COMMAND)
+        self.pub_diag = self.create_publisher(DiagnosticArray, '/diagnostics', 10)  # absolute, as diagnostic_updater
+        self.create_timer(1.0, self._diagnostics)
         self.create_service(SetMode, 'mode_manager/set_mode', self._on_set_mode)
         self.create_timer(1.0 / self.p['control_rate_hz'], self._control)
         self._publish_mode(self.machine.update(max(t0, 0.0), self._inputs(t0)), force=True)
@@ -155,7 +163,8 @@ class ModeManagerNode(Node):
         fb = all(ft is not None and t - ft <= self.p['feedback_timeout_s'] for ft in self.feedback_t)
         locked = self.sync_locked and self.sync_t is not None and t - self.sync_t <= self.p['sync_status_timeout_s']
         stopped = fb and all(s <= self.p['wing_stopped_rate_rad_s'] for s in self.speed)
-        return ModeInputs(feedback_ok=fb, pll_locked=locked, wings_stopped=stopped)
+        fresh = self.sync_t is not None and t - self.sync_t <= self.p['sync_status_timeout_s']
+        return ModeInputs(feedback_ok=fb, pll_locked=locked, wings_stopped=stopped, sync_fresh=fresh)
 
     # ------------------------------------------------------------------ service
     def _on_set_mode(self, request, response):
@@ -197,10 +206,16 @@ class ModeManagerNode(Node):
         for e in st.events:
             self.get_logger().info(e)
         self._publish_mode(st)
+        self.last_state = st
+        if st.degraded != self.published_degraded:
+            self._diagnostics()
         fresh = self.wrench_t is not None and t - self.wrench_t <= self.p['wrench_timeout_s']
         demand = self.wrench if fresh else [self.p['default_thrust_n'], 0.0, 0.0, 0.0]
+        # Degraded (stale inputs): thrust only, so the tilts stay at the trim and the throttle
+        # symmetric; the moments are reported unallocated below.
+        alloc_demand = list(demand) if st.allocate_moments else [demand[0], 0.0, 0.0, 0.0]
         try:
-            alloc = self.mixer.allocate(demand, t, st.mix_from, st.mix_to, st.sigma)
+            alloc = self.mixer.allocate(alloc_demand, t, st.mix_from, st.mix_to, st.sigma)
         except ValueError as exc:
             self.reject('mixer', exc, 'allocation refused; mixer reset')
             self.mixer.reset()
@@ -219,9 +234,36 @@ class ModeManagerNode(Node):
         un = WrenchStamped()
         un.header.stamp = self.get_clock().now().to_msg()
         un.header.frame_id = self.p['frame_id']
-        un.wrench.force.z = alloc.unallocated[0]
-        un.wrench.torque.x, un.wrench.torque.y, un.wrench.torque.z = alloc.unallocated[1:]
+        unalloc = list(alloc.unallocated)
+        if not st.allocate_moments:
+            unalloc[1:] = [d - a for d, a in zip(demand[1:], alloc.achieved[1:])]
+        un.wrench.force.z = unalloc[0]
+        un.wrench.torque.x, un.wrench.torque.y, un.wrench.torque.z = unalloc[1:]
         self.pub_unalloc.publish(un)
+
+    def _diagnostics(self):
+        st = self.last_state
+        if st is None:
+            return
+        t = now_s(self)
+        inp = self._inputs(t)
+        d = DiagnosticStatus(name='mode_manager', hardware_id='tiltwing_control')
+        if st.degraded:
+            d.level = DiagnosticStatus.WARN
+            d.message = f'{MODE_NAMES[st.mode]} degraded: {st.degraded}'
+        else:
+            d.level = DiagnosticStatus.OK
+            d.message = MODE_NAMES[st.mode] + (f' -> {MODE_NAMES[st.target_mode]}' if st.in_transition else '')
+        vals = {'mode': MODE_NAMES[st.mode], 'target_mode': MODE_NAMES[st.target_mode], 'phase': st.phase,
+                'degraded': st.degraded or 'no', 'moments_allocated': str(st.allocate_moments),
+                'feedback_fresh': str(inp.feedback_ok), 'sync_status_fresh': str(inp.sync_fresh),
+                'pll_locked': str(inp.pll_locked)}
+        d.values = [KeyValue(key=k, value=v) for k, v in vals.items()]
+        arr = DiagnosticArray()
+        arr.header.stamp = self.get_clock().now().to_msg()
+        arr.status = [d]
+        self.pub_diag.publish(arr)
+        self.published_degraded = st.degraded
 
 
 def main(args=None):

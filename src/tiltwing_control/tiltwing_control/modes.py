@@ -17,6 +17,16 @@ accepted transition runs in phases, each ramping rather than jumping:
 Every transition has a deadline (its timeout) and an abort target that it turns into when
 the deadline passes or a guard it depends on is lost. The reported ``mode`` stays the
 origin until the transition completes; ``target_mode`` is where it is going.
+
+Stale inputs (``degraded``): in steady HOVER or DIRECTIONAL, stale wing-angle feedback, a
+stale ``wing_sync`` status, or a PLL that has stayed unlocked for longer than
+``lock_timeout_s`` mean the moment demands would be allocated on data nobody can vouch for.
+HOVER then holds the tilts at the trim and the throttle symmetric (thrust only; the
+moments are reported unallocated, the PLL keeps trying to lock); DIRECTIONAL blends back to
+HOVER (and is degraded there). In GLIDE, stale feedback takes the motors from the dihedral
+servo (zero command: the transmission's friction holds the wings) while the tilts keep the
+glide incidence: the glide goes on as a controlled descent. Normal operation resumes as soon
+as the inputs are good again. ``ModeState.degraded`` names the reason ('' when normal).
 """
 
 from __future__ import annotations
@@ -59,8 +69,9 @@ class ModeInputs:
     """What the guards look at, refreshed by the node every cycle."""
 
     feedback_ok: bool = True      # wing angle samples fresh (both wings)
-    pll_locked: bool = False
+    pll_locked: bool = False      # the PLL reports lock (and its status is fresh)
     wings_stopped: bool = False   # both |phi_dot| below the node's threshold
+    sync_fresh: bool = True       # a wing_sync status arrived within the node's timeout
 
 
 @dataclass(frozen=True)
@@ -75,6 +86,8 @@ class ModeState:
     sync_enabled: bool             # PLL trims active
     servo_enabled: bool            # dihedral servo drives the motors
     events: Tuple[str, ...] = ()   # what happened in this update (for the log)
+    degraded: str = ''             # why the safe behaviour is active ('' = normal operation)
+    allocate_moments: bool = True  # False: allocate the thrust only, at the trim (moments unallocated)
 
     @property
     def in_transition(self) -> bool:
@@ -104,6 +117,8 @@ class ModeMachine:
         self._tr: Optional[_Transition] = None
         self._t = check_time('t_s', t_s)
         self._events: List[str] = []
+        self._degraded = ''
+        self._unlocked_since: Optional[float] = None
 
     # ------------------------------------------------------------------ queries
     @property
@@ -278,7 +293,46 @@ class ModeMachine:
                     self._abort(t, f'{what} by the deadline')
             elif tr is not None and tr.target == DIRECTIONAL and not inputs.feedback_ok:
                 self._abort(t, 'wing-angle feedback lost')
+        self._update_degraded(t, inputs)
         return self._state()
+
+    def _update_degraded(self, t: float, inputs: ModeInputs):
+        """The safe behaviour for stale inputs (module docstring)."""
+        tr = self._tr
+        # Flying: a flapping mode, steady or blending to another flapping mode (HOVER <-> DIRECTIONAL).
+        flying = self._mode in FLAPPING_MODES and (tr is None or tr.target in FLAPPING_MODES)
+        gliding = self._mode == GLIDE and tr is None
+        if flying and inputs.sync_fresh and not inputs.pll_locked:
+            if self._unlocked_since is None:
+                self._unlocked_since = t
+        else:
+            self._unlocked_since = None
+        why = ''
+        if (flying or gliding) and not inputs.feedback_ok:
+            why = 'wing-angle feedback (wings/joint_states) stale'
+        elif flying and not inputs.sync_fresh:
+            why = 'wing_sync/status stale'
+        elif flying and self._unlocked_since is not None and t - self._unlocked_since > self.config.lock_timeout_s:
+            why = f'PLL unlocked for more than {self.config.lock_timeout_s:g} s'
+        if why != self._degraded:
+            if why:
+                what = 'motors off, tilts at the glide incidence' if gliding else 'tilts at the trim, symmetric throttle'
+                self._events.append(f'degraded: {why}; {what}')
+            else:
+                self._events.append(f'inputs good again ({self._degraded}): normal operation')
+            self._degraded = why
+        if not why:
+            return
+        # DIRECTIONAL flight does not go on with stale inputs: back to HOVER (degraded there).
+        if tr is None and self._mode == DIRECTIONAL:
+            self._start(DIRECTIONAL, HOVER, t)
+            self._events.append('degraded in DIRECTIONAL: blending back to HOVER')
+        elif tr is not None and tr.target == DIRECTIONAL and tr.phase == 'blend' and tr.on_timeout == 'abort':
+            self._abort(t, why)
+
+    @property
+    def degraded(self) -> str:
+        return self._degraded
 
     def _blend_done(self, t: float):
         tr = self._tr
@@ -298,10 +352,15 @@ class ModeMachine:
     def _state(self) -> ModeState:
         ev, self._events = tuple(self._events), []
         tr = self._tr
+        deg = self._degraded
         if tr is None:
             m = self._mode
             owner = {IDLE: 'none', GLIDE: 'servo'}.get(m, 'mixer')
-            return ModeState(m, m, m, m, 0.0, 'steady', owner, m in FLAPPING_MODES, m == GLIDE, ev)
+            servo = m == GLIDE
+            if deg and m == GLIDE:
+                owner, servo = 'none', False
+            return ModeState(m, m, m, m, 0.0, 'steady', owner, m in FLAPPING_MODES, servo, ev,
+                             degraded=deg, allocate_moments=not deg)
         flapping_target = tr.target in FLAPPING_MODES
         if tr.target == GLIDE:
             owner, sync = ('mixer' if tr.phase == 'blend' else 'none'), False
@@ -309,5 +368,6 @@ class ModeMachine:
             owner, sync = ('none' if tr.mix_from in (GLIDE, IDLE) else 'mixer'), False
         else:
             owner, sync = 'mixer', flapping_target
+        # A degraded DIRECTIONAL -> HOVER blend back keeps the moments off.
         return ModeState(self._mode, tr.target, tr.mix_from, tr.mix_to, float(tr.sigma), tr.phase, owner,
-                         sync, False, ev)
+                         sync, False, ev, degraded=deg, allocate_moments=not deg)
