@@ -1,0 +1,1 @@
+"""Pieces of the performance suite (bench/perf_suite.py): worker processes, traced nodes, analysis."""
