@@ -42,6 +42,12 @@ def all_params():
     return NODE_PARAMS + param_specs(WING_SYNC)
 
 class WingSyncNode(Node):
+    # A command per wing-angle sample, from its callback: a timer would add its phase (up to
+    # one period) to the sensor-to-motor latency (docs/performance.md). The timer then only
+    # keeps commands flowing without samples. False restores the timer-only design (the
+    # performance suite measures both).
+    PUBLISH_ON_SAMPLE = True
+
     def __init__(self):
         super().__init__('wing_sync')
         self.p = declare(self, all_params(), on_change=self._on_change)
@@ -58,12 +64,13 @@ class WingSyncNode(Node):
         self.enabled = False
         self.timed_out = True
         self.last_status = None
+        self._sample_commanded = False
         self.create_subscription(JointState, 'wings/joint_states', self._on_joints, qos.SENSOR)
         self.create_subscription(Float64MultiArray, 'control/motor_demand', self._on_demand, qos.COMMAND)
         self.create_subscription(Bool, 'control/sync_enable', self._on_enable, qos.COMMAND)
         self.pub_motor = self.create_publisher(Float64MultiArray, 'actuators/motor_command', qos.COMMAND)
         self.pub_status = self.create_publisher(WingSync, 'wing_sync/status', qos.STATUS)
-        self.create_timer(1.0 / self.p['control_rate_hz'], self._control)
+        self.create_timer(1.0 / self.p['control_rate_hz'], self._on_timer)
         self.create_timer(1.0 / self.p['status_rate_hz'], self._status)
         kp, ki, kd = sync_cfg.gains()
         self.get_logger().info(f'phase loop: Kp={kp:.3g}/rad Ki={ki:.3g}/(rad s) Kd={kd:.3g}; '
@@ -93,6 +100,9 @@ class WingSyncNode(Node):
                 except ValueError as exc:     # time went backwards (e.g. a sim restart)
                     self.reject('wings/joint_states', exc, 'estimator reset')
                     self.est[k].reset()
+        if self.PUBLISH_ON_SAMPLE and any(name in samples for name in self.joints):
+            self._control()
+            self._sample_commanded = True
 
     def _on_demand(self, msg: Float64MultiArray):
         try:
@@ -108,6 +118,12 @@ class WingSyncNode(Node):
     # ------------------------------------------------------------------ loops
     def _estimates(self, t):
         return [e.estimate(t) for e in self.est]
+
+    def _on_timer(self):
+        if self._sample_commanded:    # samples are driving the commands
+            self._sample_commanded = False
+            return
+        self._control()
 
     def _control(self):
         t = now_s(self)
