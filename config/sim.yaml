@@ -16,3 +16,7 @@
     imu_rate_hz: 250.0
     odom_rate_hz: 100.0
     clock_rate_hz: 500.0
+    # Free-flight take-off from the ground (docs/sim_model.md, "Ground"): with plant_mode free,
+    #   body.ground_enabled: true   # ground plane + landing gear; the start pose rests on the feet
+    #   body.launch_cradle: true    # held until a crank cycle's mean lift beats the weight
+    # mechanism.initial_crank_rad defaults to the front stroke reversal [1.5708, 1.5708].
