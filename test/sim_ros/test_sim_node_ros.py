@@ -213,3 +213,23 @@ def test_integer_real_time_factor_means_as_fast_as_possible(ros_graph):
     ros_graph.spin()
     wait_for(lambda: client.sim_now() > 2.0, 30.0, what='2 s of simulated time')
     assert ros_graph.stop_processes() == {'sim': 0}
+
+
+def test_free_take_off_from_the_ground_over_dds(ros_graph, tmp_path):
+    """Issue 5's take-off set-up: wings parked at the reversal, resting on the landing gear in
+    the launch cradle; a hover-throttle command lifts the body off."""
+    from nav_msgs.msg import Odometry
+    overrides = tmp_path / 'ground.yaml'
+    overrides.write_text('/**:\n  ros__parameters:\n    body:\n      ground_enabled: true\n      launch_cradle: true\n')
+    ros_graph.launch('tiltwing_sim', 'sim.launch.xml', plant_mode='free', real_time_factor='2.0',
+                     overrides=str(overrides))
+    client = PlantClient(ros_graph)
+    odom = []
+    client.node.create_subscription(Odometry, 'sim/odom', odom.append, qos.SENSOR)
+    ros_graph.spin()
+    wait_for(lambda: len(odom) > 5 and len(client.joints) > 5, 30.0, what='sim/odom and joint states')
+    z_rest = odom[0].pose.pose.position.z
+    assert z_rest == pytest.approx(0.045 - 0.03 * 9.80665 / (4 * 200.0), abs=1e-5)   # on its feet
+    assert client.joints[0].position[0] == pytest.approx(math.radians(95.0), abs=1e-3)  # parked at the reversal
+    client.hold(0.85, 0.0, 0.3)
+    assert max(m.pose.pose.position.z for m in odom) > z_rest + 0.01
