@@ -8,6 +8,7 @@ what wing_sync sees on wings/joint_states. Prints the measured figures of docs/s
 """
 from __future__ import annotations
 
+import copy
 import math
 import sys
 from pathlib import Path
@@ -23,8 +24,50 @@ T_ON_S = 4.0
 THROTTLE = 0.8
 
 
-def run(fault: str, after_s: float = 2.0, sample_rate_hz: float = 500.0, seed: int = 1):
-    """Inject `fault` (a fault_command text) at T_ON_S on a locked rig; return what the PLL saw.
+_LOCKED = {}
+
+
+def _locked_rig(sample_rate_hz: float):
+    """Plant, estimators and synchroniser run to T_ON_S (locked), once per rate; copies are handed out."""
+    if sample_rate_hz not in _LOCKED:
+        plant = make_plant()
+        est = (PhaseEstimator(EstimatorConfig()), PhaseEstimator(EstimatorConfig()))
+        sync = WingSynchroniser(SyncConfig())
+        every = max(1, round(1.0 / (sample_rate_hz * plant.dt_s)))
+        cmd = [THROTTLE, THROTTLE]
+        st = None
+        for i in range(int(round(T_ON_S / plant.dt_s))):
+            plant.step(cmd, (0.0, 0.0))
+            if (i + 1) % every:
+                continue
+            t = plant.time_s
+            out = plant.output(detail=False)
+            for k in (0, 1):
+                est[k].update(t, float(out.flap_measured_rad[k]))
+            st = sync.update(t, est[0].estimate(t), est[1].estimate(t), [THROTTLE, THROTTLE], enabled=True)
+            cmd = list(st.motor)
+        _LOCKED[sample_rate_hz] = (plant, est, sync, cmd, bool(st and st.locked))
+    return copy.deepcopy(_LOCKED[sample_rate_hz])
+
+
+def _advance(plant, est, sync, cmd, duration_s, every):
+    for i in range(int(round(duration_s / plant.dt_s))):
+        plant.step(cmd, (0.0, 0.0))
+        if (i + 1) % every:
+            continue
+        t = plant.time_s
+        out = plant.output(detail=False)
+        for k in (0, 1):
+            est[k].update(t, float(out.flap_measured_rad[k]))
+        cmd = list(sync.update(t, est[0].estimate(t), est[1].estimate(t), [THROTTLE, THROTTLE],
+                               enabled=True).motor)
+    return cmd
+
+
+def run(fault: str, after_s: float = 2.0, sample_rate_hz: float = 500.0, seed: int = 1,
+        onset_delay_s: float = 0.0):
+    """Inject `fault` (a fault_command text) at T_ON_S + onset_delay_s on a locked rig (the
+    delay picks the phase of the stroke at the onset); return what the PLL saw.
 
     {'locked_before': bool, 'invalid_s': first time the left estimate went invalid after the
     onset (s after onset, None if never), 'unlocked_s': same for the lock flag,
@@ -32,27 +75,23 @@ def run(fault: str, after_s: float = 2.0, sample_rate_hz: float = 500.0, seed: i
     'max_true_error_rad': worst true crank phase error after the onset,
     'locked_at_end': the lock flag at the end of the run}
     """
-    plant = make_plant()
-    est = (PhaseEstimator(EstimatorConfig()), PhaseEstimator(EstimatorConfig()))
-    sync = WingSynchroniser(SyncConfig())
-    inj = FaultInjector(seed=seed)
+    plant, est, sync, cmd, locked = _locked_rig(sample_rate_hz)
     every = max(1, round(1.0 / (sample_rate_hz * plant.dt_s)))
-    n = int(round((T_ON_S + after_s) / plant.dt_s))
-    cmd = [THROTTLE, THROTTLE]
-    injected = False
-    res = {'locked_before': False, 'invalid_s': None, 'unlocked_s': None, 'relocked_s': None,
+    if onset_delay_s > 0.0:
+        cmd = _advance(plant, est, sync, cmd, onset_delay_s, every)
+        locked = sync.locked
+    inj = FaultInjector(seed=seed)
+    inj.command(fault, plant.time_s)
+    f = inj.faults[0]
+    end_s = f.start_s + f.duration_s if f.duration_s > 0 else None
+    res = {'locked_before': locked, 'invalid_s': None, 'unlocked_s': None, 'relocked_s': None,
            'max_true_error_rad': 0.0, 'locked_at_end': False}
-    end_s = None
-    for i in range(n):
+    t_on = plant.time_s
+    for i in range(int(round(after_s / plant.dt_s))):
         plant.step(inj.apply_motor(cmd, plant.time_s), inj.apply_tilt((0.0, 0.0), plant.time_s, plant.dt_s))
         if (i + 1) % every:
             continue
         t = plant.time_s
-        if not injected and t >= T_ON_S:
-            inj.command(fault, t)
-            f = inj.faults[0]
-            end_s = f.start_s + f.duration_s if f.duration_s > 0 else None
-            injected = True
         out = plant.output(detail=False)
         for k in (0, 1):
             m = inj.apply_flap(k, float(out.flap_measured_rad[k]), 0.0, t)
@@ -65,10 +104,7 @@ def run(fault: str, after_s: float = 2.0, sample_rate_hz: float = 500.0, seed: i
         el, er = est[0].estimate(t), est[1].estimate(t)
         st = sync.update(t, el, er, [THROTTLE, THROTTLE], enabled=True)
         cmd = list(st.motor)
-        if not injected:
-            res['locked_before'] = st.locked
-            continue
-        dt_on = t - T_ON_S
+        dt_on = t - t_on
         err = abs((out.crank_rad[0] - out.crank_rad[1] + math.pi) % (2 * math.pi) - math.pi)
         res['max_true_error_rad'] = max(res['max_true_error_rad'], err)
         if res['invalid_s'] is None and not el.valid:
@@ -87,17 +123,30 @@ FAULTS = ['dropout:left/0.5', 'freeze:left/0.5', 'noise:left:0.05/0.5', 'noise:l
           'weak_motor:left:0.9', 'weak_motor:left:0.7', 'weak_motor:left:0.5']
 
 
+#: onsets spread over one stroke cycle (~95 ms at throttle 0.8)
+ONSET_DELAYS_S = (0.0, 0.019, 0.038, 0.057, 0.076)
+
+
 def main():
-    print(f'rig, DC drive, throttle {THROTTLE}, 500 Hz samples; fault on the left wing at t = {T_ON_S} s, '
-          f'run to t = {T_ON_S + 2.0} s')
-    print(f"{'fault':24s} {'locked before':>13s} {'estimate invalid':>17s} {'PLL unlocked':>13s} "
-          f"{'relocked after end':>19s} {'locked at end':>14s} {'worst true phase error':>23s}")
+    print(f'rig, DC drive, throttle {THROTTLE}, 500 Hz samples; fault on the left wing at t = {T_ON_S} s '
+          f'+ {", ".join(f"{d * 1e3:.0f}" for d in ONSET_DELAYS_S)} ms (one cycle of onsets), 2 s after it')
+    print('ranges over the onsets (min-max); "-": never; n/N: how many onsets')
+    print(f"{'fault':24s} {'estimate invalid':>18s} {'PLL unlocked':>18s} {'relocked after end':>20s} "
+          f"{'locked at end':>14s} {'worst true phase error':>23s}")
+
+    def span(vals, scale=1e3, unit='ms'):
+        got = [v for v in vals if v is not None]
+        if not got:
+            return '-'
+        txt = f'{min(got) * scale:.0f}-{max(got) * scale:.0f} {unit}'
+        return txt if len(got) == len(vals) else f'{txt} ({len(got)}/{len(vals)})'
     for f in FAULTS:
-        r = run(f)
-        ms = lambda v: '-' if v is None else f'{v * 1e3:.0f} ms'  # noqa: E731
-        print(f"{f:24s} {str(r['locked_before']):>13s} {ms(r['invalid_s']):>17s} {ms(r['unlocked_s']):>13s} "
-              f"{ms(r['relocked_s']):>19s} {str(r['locked_at_end']):>14s} "
-              f"{math.degrees(r['max_true_error_rad']):>19.1f} deg")
+        rs = [run(f, onset_delay_s=d) for d in ONSET_DELAYS_S]
+        assert all(r['locked_before'] for r in rs)
+        ends = sum(r['locked_at_end'] for r in rs)
+        print(f"{f:24s} {span([r['invalid_s'] for r in rs]):>18s} {span([r['unlocked_s'] for r in rs]):>18s} "
+              f"{span([r['relocked_s'] for r in rs]):>20s} {f'{ends}/{len(rs)}':>14s} "
+              f"{span([r['max_true_error_rad'] for r in rs], 180 / math.pi, 'deg'):>23s}")
 
 
 if __name__ == '__main__':

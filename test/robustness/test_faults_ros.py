@@ -118,7 +118,7 @@ def test_sim_node_applies_actuator_and_sensor_faults(ros_graph, tmp_path):
     overrides = tmp_path / 'o.yaml'
     overrides.write_text('/**:\n  ros__parameters:\n    command_timeout_s: 30.0\n'
                          '    fault_schedule: "weak_motor:right:0.0@0.5"\n')
-    ros_graph.launch('tiltwing_sim', 'sim.launch.xml', plant_mode='rig', real_time_factor='2.0',
+    ros_graph.launch('tiltwing_sim', 'sim.launch.xml', plant_mode='rig', real_time_factor='4.0',
                      overrides=str(overrides))
     node = ros_graph.node('fault_plumbing')
     js, diag = Recorder(), Recorder()
