@@ -20,8 +20,11 @@ here except the sweeps and the plotting.
 2. Mixer check in hover: demanded vs produced moment per axis, produced = Eqs. 12-14 on the
    rig wrenches at the mixer's commands (mixer fitted to the rig's throttle sweep, as in
    test_mixers_rig.py), REP-103.
+2b. The two unit models (paper rig / fitted to the sim rig) at the hover trim and along the
+   GLIDE -> HOVER blend.
 3. Dihedral servo step responses (paper P + +-10 deg deadzone vs the improved default) on
-   the plant with its static and Coulomb transmission friction.
+   the plant with its static and Coulomb transmission friction, without and with the 6 m/s
+   head wind; the wind's holding command; a gain / ESC scan of the paper controller.
 4. PLL lock from several initial phase errors with mismatched motors.
 
 Runtime: well under a minute on the 2-core machine.
@@ -43,13 +46,13 @@ matplotlib.use('Agg')
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from control.sim_harness import make_plant, run_servo, run_sync  # noqa: E402
+from control.sim_harness import MISMATCHED, make_plant, run_glide_round_trip, run_servo, run_sync  # noqa: E402
 from control import test_dihedral as tdih  # noqa: E402
 from control import test_mixers_rig as tmix  # noqa: E402
 from control import test_pll_sim as tpll  # noqa: E402
 from tiltwing_control.dihedral import DihedralServo, DihedralServoConfig  # noqa: E402
-from tiltwing_control.mixers import (Geometry, PolynomialUnitModel, body_wrench,  # noqa: E402
-                                     flapping_body_wrench)
+from tiltwing_control.mixers import (GLIDE, HOVER, Geometry, Mixer, MixerConfig,  # noqa: E402
+                                     PolynomialUnitModel, body_wrench, flapping_body_wrench)
 from tiltwing_control.pll import SyncConfig, WingSynchroniser  # noqa: E402
 from tiltwing_sim import study  # noqa: E402
 from tiltwing_sim.params import SimParams  # noqa: E402
@@ -277,62 +280,206 @@ def mixer_check():
     return results
 
 
+def unit_models_glide_exit():
+    """The two unit models (control.yaml: paper; control_sim.yaml: fitted to the sim rig) along
+    the GLIDE -> HOVER blend at the DDS test's 0.30 N demand, and IDLE -> HOVER blends."""
+    section('2b. Unit models: control.yaml (paper rig) vs control_sim.yaml (fitted to the sim rig)')
+    import yaml
+    p = yaml.safe_load((ROOT / 'config' / 'control_sim.yaml').read_text())['/**/mode_manager']['ros__parameters']
+    fitted = PolynomialUnitModel(tuple(p['unit.thrust_coeffs_n']), p['unit.lift_centre_m'],
+                                 spanwise_force_per_thrust=p['unit.spanwise_force_per_thrust'])
+    models = {'paper': MixerConfig(), 'fitted': MixerConfig(unit=fitted)}
+    for name, cfg in models.items():
+        u = cfg.unit.throttle_for_thrust(0.15)
+        slope = (cfg.unit.thrust_n(u + 1e-6) - cfg.unit.thrust_n(u - 1e-6)) / 2e-6
+        print(f'{name:>7}: trim throttle for 0.15 N per unit {u:.4f}, dT/du there {slope:.4f} N')
+    print('\nGLIDE -> HOVER blend, demand 0.30 N, no moments: motor / tilt (rad) per sigma, rate limits on (0.1 s steps)')
+    print(f'{"sigma":>6} ' + ' '.join(f'{n + " motor":>13} {n + " tilt":>12}' for n in models))
+    rows = {n: [] for n in models}
+    for n, cfg in models.items():
+        m = Mixer(cfg)
+        for k, sg in enumerate(np.linspace(0.0, 1.0, 11)):
+            a = m.allocate([0.30, 0.0, 0.0, 0.0], 0.1 * k, GLIDE, HOVER, sigma=float(sg))
+            rows[n].append((a.motor[0], a.tilt_rad[0]))
+    for k, sg in enumerate(np.linspace(0.0, 1.0, 11)):
+        print(f'{sg:6.1f} ' + ' '.join(f'{rows[n][k][0]:13.3f} {rows[n][k][1]:12.3f}' for n in models))
+    dt = max(abs(rows['paper'][k][1] - rows['fitted'][k][1]) for k in range(11))
+    du = max(abs(rows['paper'][k][0] - rows['fitted'][k][0]) for k in range(11))
+    print(f'largest difference: motor {du:.4f}, tilt {dt:.3f} rad')
+    # The DDS test's IDLE -> HOVER -> GLIDE -> HOVER sequence in the cores (test_glide_exit.py):
+    # motors mismatched, 0.5 deg phi noise.
+    print('\nIDLE -> HOVER -> GLIDE (servo) -> HOVER in the cores, mismatched motors, 0.5 deg noise: '
+          'time from the GLIDE -> HOVER request to HOVER (PLL locked), s')
+    for n, cfg in models.items():
+        times = []
+        for hover_s, glide_s in ((1.5, 1.0), (2.0, 1.3)):
+            r = run_glide_round_trip(cfg, overrides=MISMATCHED, hover_s=hover_s, glide_s=glide_s,
+                                     noise_rad=D(0.5), seed=3)
+            times.append('aborted' if r['aborted'] else f'{r["hover_after_glide_s"]:.2f}')
+        print(f'{n:>7}: ' + ', '.join(times))
+
+
 # ============================================================================= 3. dihedral servo
 # phi setpoints of the left wing (deg), right wing mirrored; steps: +15 +1 +2 -20 -3 +50 -30 -1
 # -40 +2 +3 +50 -25 +1: small (1-3 deg) and large (15-50 deg).
 SERVO_STEPS = [0, 15, 16, 18, -2, -5, 45, 15, 14, -26, -24, -21, 29, 4, 5]
 SERVO_HOLD_S = 1.2
+SERVO_WIND_MPS = 6.0              # the paper's glide test: 6 m/s fan, head-on
+
+
+class _PaperEscVariant:
+    """The paper's P + deadzone (DihedralServo 'paper') behind a differently configured ESC, for
+    the tuning scan only: ``min_command``: smallest |command| sent outside the deadzone (an ESC
+    minimum throttle that overcomes static friction); ``brake``: inside the deadzone send the
+    ESC's braking command (windings shorted: the command just outside the sim's ESC deadband,
+    i.e. ~0 V) instead of 0 (windings open, the wing coasts)."""
+
+    def __init__(self, kp, command_max=1.0, min_command=0.0, brake=False):
+        self.servo = DihedralServo(DihedralServoConfig(variant='paper', paper_kp_per_rad=kp,
+                                                       paper_command_max=command_max))
+        self.min_command, self.brake = min_command, brake
+        self.brake_command = SimParams().motor.deadband + 1e-4
+        self.last = 1.0
+
+    def update(self, t, phi, sp):
+        out = self.servo.update(t, phi, sp)
+        c = out.command
+        if c != 0.0:
+            c = math.copysign(max(self.min_command, abs(c)), c)
+            self.last = c
+        elif self.brake:
+            c = math.copysign(self.brake_command, self.last)
+        return type(out)(c, out.error_rad, out.state, out.branch)
+
+
+def _servo_run(make_servo, wind_mps=0.0, steps=SERVO_STEPS, hold=SERVO_HOLD_S):
+    plant = make_plant({'joint_noise_rad': D(0.2)})
+    plant.wind_mps = (-wind_mps, 0.0, 0.0)
+    log = run_servo(plant, [make_servo(), make_servo()], tdih.steps_fn(steps, hold), hold * len(steps),
+                    tdih.GLIDE_TILT)
+    final, motion = tdih.settle_errors(log, steps, hold)
+    return log, final, motion
+
+
+def _moved(log, steps, hold):
+    """Did each wing move during each hold? (|phi at the end - phi just before the step| > 0.5 deg)"""
+    a = log.arrays()
+    t, phi = a['t'], np.degrees(a['phi'])
+    i_start = np.searchsorted(t, np.arange(1, len(steps)) * hold) - 1
+    i_end = np.searchsorted(t, np.arange(2, len(steps) + 1) * hold - 0.002) - 1
+    return np.abs(phi[i_end] - phi[i_start]) > 0.5
 
 
 def servo_steps():
     section('3. Dihedral servo step responses (sim plant: static + Coulomb friction, tilt 40 deg, '
             'phi noise 0.2 deg)')
     steps, hold = SERVO_STEPS, SERVO_HOLD_S
-    logs, finals, motions = {}, {}, {}
-    for variant in ('paper', 'improved'):
-        plant = make_plant({'joint_noise_rad': D(0.2)})
-        servos = [DihedralServo(DihedralServoConfig(variant=variant)) for _ in range(2)]
-        logs[variant] = run_servo(plant, servos, tdih.steps_fn(steps, hold), hold * len(steps), tdih.GLIDE_TILT)
-        finals[variant], motions[variant] = tdih.settle_errors(logs[variant], steps, hold)
     sizes = np.abs(np.diff(steps))
-    # Did the wing move at all during each hold? (|phi at the end - phi just before the step|)
-    moved = {}
-    for variant, log in logs.items():
-        a = log.arrays()
-        t, phi = a['t'], np.degrees(a['phi'])
-        i_start = np.searchsorted(t, np.arange(1, len(steps)) * hold) - 1
-        i_end = np.searchsorted(t, np.arange(2, len(steps) + 1) * hold - 0.002) - 1
-        moved[variant] = np.abs(phi[i_end] - phi[i_start]) > 0.5
-    print('\nfinal error (setpoint - phi) at the end of each 1.2 s hold, deg; motion = peak-to-peak phi over the '
-          'last 0.3 s')
-    print('(left wing; the right wing gets the mirrored command; "-" after a paper error: that wing did not move)')
-    print(f'{"#":>2} {"from":>5} {"to":>5} {"step":>5} | {"paper L":>8} {"paper R":>8} {"motion":>6} | '
-          f'{"impr. L":>8} {"impr. R":>8} {"motion":>6}')
-    for k in range(len(sizes)):
-        fp, fi = finals['paper'][k], finals['improved'][k]
-        mp = ['' if moved['paper'][k, w] else '-' for w in (0, 1)]
-        print(f'{k + 1:2d} {steps[k]:5.0f} {steps[k + 1]:5.0f} {sizes[k]:5.0f} | {fp[0]:7.2f}{mp[0]:1} {fp[1]:7.2f}{mp[1]:1} '
-              f'{np.max(motions["paper"][k]):6.2f} | {fi[0]:8.2f} {fi[1]:8.2f} {np.max(motions["improved"][k]):6.2f}')
+    signed = np.diff(steps)
     small, large = sizes <= 3, sizes >= 15
+    logs, finals, motions, moved = {}, {}, {}, {}
+    for wind in (0.0, SERVO_WIND_MPS):
+        for variant in ('paper', 'improved'):
+            key = (variant, wind)
+            logs[key], finals[key], motions[key] = _servo_run(
+                lambda v=variant: DihedralServo(DihedralServoConfig(variant=v)), wind)
+            moved[key] = _moved(logs[key], steps, hold)
+    for wind in (0.0, SERVO_WIND_MPS):
+        print(f'\nwind {wind:.0f} m/s head-on: final error (setpoint - phi) at the end of each 1.2 s hold, deg; '
+              'motion = peak-to-peak phi over the last 0.3 s')
+        print('(left wing; the right wing gets the mirrored command; "-" after a paper error: that wing did not '
+              'move; "o": it coasted past the setpoint, "s": it stopped short)')
+        print(f'{"#":>2} {"from":>5} {"to":>5} {"step":>5} | {"paper L":>9} {"paper R":>9} {"motion":>6} | '
+              f'{"impr. L":>8} {"impr. R":>8} {"motion":>6}')
+        fp_all, fi_all = finals[('paper', wind)], finals[('improved', wind)]
+        for k in range(len(sizes)):
+            fp, fi = fp_all[k], fi_all[k]
+            tags = []
+            for w, sgn in ((0, 1.0), (1, -1.0)):
+                if not moved[('paper', wind)][k, w]:
+                    tags.append('-')
+                elif sizes[k] >= 15 and abs(fp[w]) > 5.0:
+                    # error of the other sign than the commanded step: the wing went past the setpoint
+                    tags.append('o' if fp[w] * signed[k] * sgn < 0 else 's')
+                else:
+                    tags.append('')
+            print(f'{k + 1:2d} {steps[k]:5.0f} {steps[k + 1]:5.0f} {sizes[k]:5.0f} | {fp[0]:7.2f}{tags[0]:2} '
+                  f'{fp[1]:7.2f}{tags[1]:2} {np.max(motions[("paper", wind)][k]):6.2f} | {fi[0]:8.2f} {fi[1]:8.2f} '
+                  f'{np.max(motions[("improved", wind)][k]):6.2f}')
     print('\nsummary |final error| (deg), both wings')
-    print(f'{"":>10} {"steps":>12} {"mean":>6} {"median":>6} {"max":>6} {"<=5 deg":>9} {"<=2 deg":>9} {"max motion":>10} '
-          f'{"moved":>7}')
+    print(f'{"":>10} {"wind":>5} {"steps":>10} {"mean":>6} {"median":>6} {"max":>6} {"<=5 deg":>9} {"<=2 deg":>9} '
+          f'{"max motion":>10} {"moved":>7}')
     summ = {}
-    for variant in ('paper', 'improved'):
-        e = np.abs(finals[variant])
-        mo = motions[variant]
-        for label, sel in (('all', np.ones_like(sizes, bool)), ('1-3 deg', small), ('15-50 deg', large)):
-            ev = e[sel].ravel()
-            mv = moved[variant][sel].ravel()
-            summ[(variant, label)] = ev
-            print(f'{variant:>10} {label:>12} {np.mean(ev):6.2f} {np.median(ev):6.2f} {np.max(ev):6.2f} '
-                  f'{np.sum(ev <= 5.0):3d}/{ev.size:<3d}   {np.sum(ev <= 2.0):3d}/{ev.size:<3d}   '
-                  f'{np.max(mo[sel]):8.3f}   {np.sum(mv):3d}/{mv.size:<3d}')
+    for wind in (0.0, SERVO_WIND_MPS):
+        for variant in ('paper', 'improved'):
+            key = (variant, wind)
+            e = np.abs(finals[key])
+            mo = motions[key]
+            for label, sel in (('all', np.ones_like(sizes, bool)), ('1-3 deg', small), ('15-50 deg', large)):
+                ev = e[sel].ravel()
+                mv = moved[key][sel].ravel()
+                summ[(variant, wind, label)] = ev
+                print(f'{variant:>10} {wind:5.0f} {label:>10} {np.mean(ev):6.2f} {np.median(ev):6.2f} {np.max(ev):6.2f} '
+                      f'{np.sum(ev <= 5.0):3d}/{ev.size:<3d}   {np.sum(ev <= 2.0):3d}/{ev.size:<3d}   '
+                      f'{np.max(mo[sel]):8.3f}   {np.sum(mv):3d}/{mv.size:<3d}')
+
+    # Why the paper's controller misses: the wing runs fast (a 30 deg step in ~15 ms) and, with the
+    # windings open inside the deadzone, coasts on over the static + Coulomb friction. Trace of one
+    # large step (left wing, step 7, 45 -> 15 deg) every sample.
+    a = logs[('paper', 0.0)].arrays()
+    t = a['t']
+    k = 6
+    sel = (t > (k + 1) * hold - 0.003) & (t < (k + 1) * hold + 0.06)
+    print(f'\npaper controller, step {k + 1} ({steps[k]} -> {steps[k + 1]} deg), left wing, every sample: '
+          't s, phi deg, command')
+    print('  ' + '  '.join(f'{tt:.3f} {np.degrees(p):6.2f} {c:+.2f}' for tt, p, c in
+                           zip(t[sel][::2], a['phi'][sel, 0][::2], a['command'][sel, 0][::2])))
+
+    # The 6 m/s head wind backdrives the transmission: the smallest constant command that keeps
+    # the wing from being blown back (bisection, 0.25 s per trial, wing started at rest).
+    print(f'\n{SERVO_WIND_MPS:.0f} m/s head wind, tilt 40 deg: smallest command that keeps a wing at rest from being '
+          'blown back (0: static friction holds it)')
+    amp2 = SimParams().mechanism.amplitude_rad / 2.0
+    for phi_deg in (-20.0, 0.0, 20.0):
+        psi = math.asin(D(phi_deg) / amp2)
+        lo, hi = 0.0, 1.0
+        for _ in range(10):
+            u = 0.5 * (lo + hi)
+            q = make_plant({}, crank_rad=(psi, psi))
+            q.reset(crank_rad=(psi, psi), tilt_rad=tdih.GLIDE_TILT)
+            q.wind_mps = (-SERVO_WIND_MPS, 0.0, 0.0)
+            for _ in range(250):
+                q.step([u, u], tdih.GLIDE_TILT)
+            if math.degrees(q.output().flap_rad[0]) - phi_deg < -0.2:
+                lo = u
+            else:
+                hi = u
+        print(f'  phi {phi_deg:+5.0f} deg: {hi:.3f}')
+
+    # Tuning scan of the paper's controller on the same steps (no wind): gain, command limit, and
+    # two ESC set-ups (minimum command outside the deadzone; braking instead of coasting inside it).
+    print('\npaper P + 10 deg deadzone: tuning scan on the same steps, no wind (both wings); '
+          'large = 15-50 deg steps; o/s = misses > 5 deg that coasted past / stopped short')
+    print(f'{"Kp /rad":>8} {"cmd max":>8} {"min cmd":>8} {"inside":>7} | {"large: <=5":>11} {"max":>6} {"o":>3} {"s":>3} '
+          f'| {"all: <=5":>9} {"max":>6} {"mean":>6}')
+    scan = [(1.0, 1.0, 0.0, False), (1.5, 1.0, 0.0, False), (2.0, 1.0, 0.0, False), (3.0, 1.0, 0.0, False),
+            (4.0, 0.3, 0.0, False), (1.0, 1.0, 0.2, False), (2.0, 1.0, 0.2, False), (2.0, 1.0, 0.0, True)]
+    scan_rows = []
+    for kp, cmax, umin, brake in scan:
+        _, fin, _ = _servo_run(lambda: _PaperEscVariant(kp, cmax, umin, brake))
+        e = np.abs(fin)
+        el = e[large].ravel()
+        miss = (e > 5.0) & large[:, None]
+        over = np.sum(miss & (fin * (signed[:, None] * np.array([1.0, -1.0])) < 0))
+        scan_rows.append((kp, cmax, umin, brake, el, e))
+        print(f'{kp:8.1f} {cmax:8.1f} {umin:8.2f} {"brake" if brake else "coast":>7} | {np.sum(el <= 5):5d}/{el.size:<5d} '
+              f'{np.max(el):6.2f} {over:3d} {np.sum(miss) - over:3d} | {np.sum(e <= 5):3d}/{e.size:<5d} {np.max(e):6.2f} '
+              f'{np.mean(e):6.2f}')
 
     # trace as numbers (every 0.1 s)
-    a_p, a_i = logs['paper'].arrays(), logs['improved'].arrays()
+    a_p, a_i = logs[('paper', 0.0)].arrays(), logs[('improved', 0.0)].arrays()
     t = a_p['t']
-    print('\ntrace (every 0.1 s): command and phi, deg')
+    print('\ntrace (every 0.1 s, no wind): command and phi, deg')
     print(f'{"t s":>5} {"cmd L":>6} {"paper L":>8} {"impr. L":>8} {"cmd R":>6} {"paper R":>8} {"impr. R":>8}')
     for tt in np.arange(0.1, hold * len(steps) + 1e-9, 0.1):
         i = min(np.searchsorted(t, tt), len(t) - 1)
@@ -340,6 +487,7 @@ def servo_steps():
         pp, pi_ = np.degrees(a_p['phi'][i]), np.degrees(a_i['phi'][i])
         print(f'{t[i]:5.2f} {sp[0]:6.1f} {pp[0]:8.2f} {pi_[0]:8.2f} {sp[1]:6.1f} {pp[1]:8.2f} {pi_[1]:8.2f}')
 
+    a_pw, a_iw = logs[('paper', SERVO_WIND_MPS)].arrays(), logs[('improved', SERVO_WIND_MPS)].arrays()
     fig, axs = plt.subplots(2, 1, figsize=(14, 8), sharex=True)
     for a, side, k in ((axs[0], 'left', 0), (axs[1], 'right', 1)):
         sp = np.degrees(a_p['setpoint'][:, k])
@@ -347,6 +495,10 @@ def servo_steps():
         a.fill_between(t, sp - 10, sp + 10, color='C3', alpha=0.08, label='paper deadzone $\\pm$10°')
         a.plot(t, np.degrees(a_p['phi'][:, k]), '-', color='C3', lw=1, label='paper P + deadzone')
         a.plot(t, np.degrees(a_i['phi'][:, k]), '-', color='C0', lw=1, label='improved (default)')
+        a.plot(a_pw['t'], np.degrees(a_pw['phi'][:, k]), ':', color='C3', lw=1,
+               label=f'paper, {SERVO_WIND_MPS:.0f} m/s head wind')
+        a.plot(a_iw['t'], np.degrees(a_iw['phi'][:, k]), ':', color='C0', lw=1,
+               label=f'improved, {SERVO_WIND_MPS:.0f} m/s head wind')
         allv = np.concatenate([sp, np.degrees(a_p['phi'][:, k]), np.degrees(a_i['phi'][:, k])])
         top = np.max(allv) + 4
         for j in range(len(sizes)):
@@ -354,34 +506,50 @@ def servo_steps():
         a.set_ylabel(f'{side} wing flapping angle $\\phi$ [deg]')
         a.set_ylim(np.min(allv) - 12, top + 6)
         a.grid(alpha=0.3)
-        a.legend(fontsize=8, loc='lower right', ncol=2)
+        a.legend(fontsize=8, loc='lower right', ncol=3)
     axs[0].set_title('Dihedral servo steps on the sim plant (static + Coulomb friction, tilt 40°); '
                      'step sizes above each hold')
     axs[1].set_xlabel('time [s]')
     fig.tight_layout()
     savefig(fig, 'servo_steps.png')
 
-    fig, a = plt.subplots(figsize=(11, 4.8))
+    fig, axs = plt.subplots(1, 2, figsize=(15, 5.0), gridspec_kw={'width_ratios': [3, 2]})
+    a = axs[0]
     jit = np.array([-0.25, 0.25])
-    for variant, c, mk in (('paper', 'C3', 's'), ('improved', 'C0', 'o')):
-        e = np.abs(finals[variant])
+    for variant, wind, c, mk, off in (('paper', 0.0, 'C3', 's', -0.9), ('improved', 0.0, 'C0', 'o', -0.3),
+                                      ('paper', SERVO_WIND_MPS, 'C1', 'D', 0.3),
+                                      ('improved', SERVO_WIND_MPS, 'C2', '^', 0.9)):
+        e = np.abs(finals[(variant, wind)])
         for w in (0, 1):
-            xs = sizes + jit[w] + (0.6 if variant == 'improved' else -0.6)
-            a.plot(xs, e[:, w], mk, color=c, mfc='none' if w else c, ms=7,
-                   label=f'{variant}, {"left" if w == 0 else "right"} wing')
+            xs = sizes + jit[w] + off
+            a.plot(xs, e[:, w], mk, color=c, mfc='none' if w else c, ms=6,
+                   label=f'{variant}, {wind:.0f} m/s, {"left" if w == 0 else "right"}')
             if variant == 'paper':
-                still = ~moved[variant][:, w]
-                a.plot(xs[still], e[still, w], 'x', color='k', ms=9,
-                       label='paper: wing did not move (inside deadzone)' if w == 0 else None)
+                still = ~moved[(variant, wind)][:, w]
+                a.plot(xs[still], e[still, w], 'x', color='k', ms=8,
+                       label='paper: wing did not move' if (w == 0 and wind == 0.0) else None)
     a.axhline(5.0, color='C3', ls='--', lw=1, label='paper\'s reported accuracy 5°')
     a.axhline(2.0, color='C0', ls='--', lw=1, label='requirement for the improved servo 2°')
     a.axhline(10.0, color='C3', ls=':', lw=1, label='paper deadzone 10°')
     a.set_xlabel('step size [deg] (flapping-angle command)')
     a.set_ylabel('|final error| after the 1.2 s hold [deg]')
-    a.set_title('Dihedral servo on the sim plant: final error per step (both wings)')
-    a.set_ylim(0, 10.8)
+    a.set_title('Final error per step (both wings), without and with the 6 m/s head wind')
+    a.set_ylim(0, 11.5)
     a.grid(alpha=0.3)
-    a.legend(fontsize=8, loc='upper left', bbox_to_anchor=(1.01, 1.0))
+    a.legend(fontsize=7, loc='upper left', bbox_to_anchor=(1.01, 1.0))
+    a = axs[1]
+    labels = [f'Kp {kp:g}' + (f', max {cm:g}' if cm < 1 else '') + (f', min {um:g}' if um else '')
+              + (', brake' if br else '') for kp, cm, um, br, _, _ in scan_rows]
+    for j, (_, _, _, _, el, e) in enumerate(scan_rows):
+        a.plot(np.full(el.size, j) + np.linspace(-0.2, 0.2, el.size), el, 'o', color='C3', ms=4, mfc='none')
+    a.axhline(5.0, color='C3', ls='--', lw=1)
+    a.axhline(10.0, color='C3', ls=':', lw=1)
+    a.set_xticks(range(len(labels)))
+    a.set_xticklabels(labels, rotation=35, ha='right', fontsize=8)
+    a.set_ylabel('|final error|, 15-50° steps [deg]')
+    a.set_title('Paper P + 10° deadzone: gain / ESC scan (no wind)')
+    a.set_ylim(0, 11.5)
+    a.grid(alpha=0.3)
     fig.tight_layout()
     savefig(fig, 'servo_errors.png')
     return finals, motions, summ
@@ -479,6 +647,7 @@ def main():
     print(f'report_control: load average {os.getloadavg()[0]:.2f}; figures -> {OUT.relative_to(ROOT)}/')
     control_moments()
     mixer_check()
+    unit_models_glide_exit()
     servo_steps()
     pll_lock()
     print(f'\ndone in {time.time() - t0:.0f} s')

@@ -147,3 +147,81 @@ def rig_mean_wrench(motor, tilt_rad, settle_s: float = 0.4, cycles: int = 4, ove
         if all(done):
             break
     return acc / n[:, None]
+
+
+def run_glide_round_trip(mixer_config, overrides=None, hover_s: float = 1.5, glide_s: float = 1.0,
+                         noise_rad: float = 0.0, seed: int = 0, thrust_n: float = 0.30,
+                         dihedral_rad: float = 0.1, max_s: float = 20.0):
+    """The DDS test's sequence in the cores: IDLE -> HOVER -> GLIDE (servo at ``dihedral_rad``)
+    -> HOVER on the plant, with the nodes' rates (joint samples and PLL at 500 Hz, mode
+    manager and mixer at 100 Hz) and hand-overs (servo branch from the last PLL phases).
+
+    Returns {'hover_after_glide_s': time from the GLIDE -> HOVER request to HOVER (None if it
+    never came), 'aborted': went back to GLIDE, 'events': [(t, event)]}.
+    """
+    from tiltwing_control.dihedral import DihedralServo, branch_from_phase, flap_angle_for_dihedral
+    from tiltwing_control.mixers import Mixer
+    from tiltwing_control.modes import GLIDE, HOVER, ModeInputs, ModeMachine
+
+    over = dict(overrides or {}, seed=seed)
+    if noise_rad:
+        over['joint_noise_rad'] = noise_rad
+    plant = make_plant(over, crank_rad=(math.pi / 2, math.pi / 2))   # parked at the front reversal
+    mixer, modes = Mixer(mixer_config), ModeMachine()
+    est = (PhaseEstimator(), PhaseEstimator())
+    sync, servo = WingSynchroniser(SyncConfig()), (DihedralServo(), DihedralServo())
+    demand, tilt, motor, servo_cmd = [0.0, 0.0], [0.0, 0.0], [0.0, 0.0], [0.0, 0.0]
+    sync_on = servo_on = locked = False
+    phases = (0.0, 0.0)
+    plan = [(0.3, HOVER)]
+    t_glide = t_back = None
+    out = {'hover_after_glide_s': None, 'aborted': False, 'events': []}
+    for i in range(int(round(max_s / plant.dt_s))):
+        plant.step(motor, tilt)
+        if (i + 1) % 2:
+            continue
+        t = plant.time_s
+        o = plant.output()
+        for k in (0, 1):
+            est[k].update(t, float(o.flap_measured_rad[k]))
+        e = [x.estimate(t) for x in est]
+        st = sync.update(t, e[0], e[1], demand, enabled=sync_on)
+        locked = st.locked
+        if e[0].valid and e[1].valid:
+            phases = (e[0].phase_rad, e[1].phase_rad)
+        if servo_on:
+            for k in (0, 1):
+                sp = servo[k].clamp_setpoint(flap_angle_for_dihedral(dihedral_rad, float(o.tilt_rad[k])))
+                servo_cmd[k] = servo[k].update(t, float(o.flap_measured_rad[k]), sp).command
+        motor = list(st.motor)
+        if (i + 1) % 10:
+            continue
+        inputs = ModeInputs(feedback_ok=True, pll_locked=locked,
+                            wings_stopped=bool(np.all(np.abs(o.flap_rate_rad_s) <= 0.5)))
+        if plan and t >= plan[0][0]:
+            ok, why = modes.request(plan.pop(0)[1], t, inputs)
+            out['events'].append((t, why))
+        s = modes.update(t, inputs)
+        out['events'] += [(t, ev) for ev in s.events]
+        if s.mode == HOVER and s.phase == 'steady' and not plan and t_glide is None:
+            plan.append((t + hover_s, GLIDE))
+        if s.mode == GLIDE and s.phase == 'steady' and t_glide is None:
+            t_glide = t
+            plan.append((t + glide_s, HOVER))
+        if t_glide is not None and s.target_mode == HOVER and t_back is None:
+            t_back = t
+        if t_back is not None and s.mode == HOVER and s.phase == 'steady':
+            out['hover_after_glide_s'] = t - t_back
+            break
+        if t_back is not None and s.mode == GLIDE and s.phase == 'steady':
+            out['aborted'] = True
+            break
+        al = mixer.allocate([thrust_n, 0.0, 0.0, 0.0], t, s.mix_from, s.mix_to, s.sigma)
+        tilt = list(al.tilt_rad)
+        if s.servo_enabled and not servo_on:
+            for k in (0, 1):
+                servo[k].reset()
+                servo[k].set_branch(branch_from_phase(phases[k]))
+        servo_on, sync_on = s.servo_enabled, s.sync_enabled
+        demand = {'mixer': list(al.motor), 'servo': list(servo_cmd)}.get(s.motor_owner, [0.0, 0.0])
+    return out

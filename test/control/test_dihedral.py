@@ -145,6 +145,29 @@ def test_paper_controller_reaches_the_commanded_angles_within_five_degrees():
     assert np.max(motion) < 0.05        # no oscillation without load
 
 
+def test_paper_controller_does_not_move_for_steps_inside_its_deadzone():
+    """1-3 deg steps after a settled large step, each keeping the error inside +-10 deg: the
+    command stays exactly zero and the wing does not move, whatever error the large step left."""
+    plant = make_plant({'joint_noise_rad': D(0.2)})
+    servos = [DihedralServo(DihedralServoConfig(variant='paper')) for _ in range(2)]
+    big = (D(25.0), D(-25.0))
+    log = run_servo(plant, servos, lambda t: big if t >= 0.2 else (0.0, 0.0), 1.2, GLIDE_TILT)
+    a = log.arrays()
+    phi0 = a['phi'][-1]
+    assert np.all(a['command'][a['t'] > 1.0] == 0.0)           # settled, inside the deadzone
+    err0 = np.array(big) - phi0
+    assert np.all(np.abs(err0) < D(10.0) + 1e-9)
+    # Small steps toward the wing (the error shrinks or changes sign but stays below 10 deg).
+    deltas = [D(1.0), D(3.0), D(2.0)]
+    for dlt in deltas:
+        sp = tuple(float(big[k] - np.sign(err0[k]) * dlt) for k in (0, 1))
+        t0 = plant.time_s
+        log = run_servo(plant, servos, lambda t, sp=sp: sp, 0.6, GLIDE_TILT)
+        a = log.arrays()
+        assert np.all(a['command'] == 0.0), dlt
+        assert np.max(np.abs(a['phi'] - phi0)) < D(0.05), (dlt, t0)
+
+
 def test_servo_on_the_other_crank_half():
     # Crank at pi: phi = A/2 sin(psi) falls with a positive command (branch -1).
     plant = make_plant({'joint_noise_rad': D(0.2)}, crank_rad=(math.pi, math.pi))
