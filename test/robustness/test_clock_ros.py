@@ -30,6 +30,7 @@ from tiltwing_msgs.srv import SetMode  # noqa: E402
 from tiltwing_common import qos  # noqa: E402
 
 STEP_S = 0.004            # simulated time per /clock message
+SPEEDUP = 2.0             # simulated seconds per wall second (about)
 FLAP_HZ = 9.0
 AMP = math.radians(90.0)
 
@@ -92,13 +93,13 @@ class Feeder:
         while self.t < end - 1e-9:
             self.t += STEP_S
             self.tick(inputs)
-            time.sleep(STEP_S)
+            time.sleep(STEP_S / SPEEDUP)
 
     def stall(self, wall_s):
         end = time.monotonic() + wall_s
         while time.monotonic() < end:
             self.tick(inputs=False)     # the same /clock, again and again
-            time.sleep(STEP_S)
+            time.sleep(STEP_S / SPEEDUP)
 
 
 @pytest.fixture(scope='module')
