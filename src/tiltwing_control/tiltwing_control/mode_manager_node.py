@@ -65,6 +65,12 @@ def all_params():
     return NODE_PARAMS + param_specs(MODE_MANAGER)
 
 class ModeManagerNode(Node):
+    # Mix each wrench demand when it arrives: a timer would add its phase (up to one period)
+    # to the wrench-to-actuator latency (docs/performance.md). The timer then only runs the
+    # mode machine and mixer when no demand came in since its last tick. False restores the
+    # timer-only design (the performance suite measures both).
+    MIX_ON_WRENCH = True
+
     def __init__(self):
         super().__init__('mode_manager')
         self.p = declare(self, all_params(), on_change=self._on_change)
@@ -89,6 +95,7 @@ class ModeManagerNode(Node):
         self.published_mode = None
         self.published_degraded = None
         self.last_state = None
+        self._wrench_controlled = False
 
         self.create_subscription(WrenchStamped, 'control/wrench_command', self._on_wrench, qos.COMMAND)
         self.create_subscription(JointState, 'wings/joint_states', self._on_joints, qos.SENSOR)
@@ -103,7 +110,7 @@ class ModeManagerNode(Node):
         self.pub_diag = self.create_publisher(DiagnosticArray, '/diagnostics', 10)  # absolute, as diagnostic_updater
         self.create_timer(1.0, self._diagnostics)
         self.create_service(SetMode, 'mode_manager/set_mode', self._on_set_mode)
-        self.create_timer(1.0 / self.p['control_rate_hz'], self._control)
+        self.create_timer(1.0 / self.p['control_rate_hz'], self._on_timer)
         self._publish_mode(self.machine.update(max(t0, 0.0), self._inputs(t0)), force=True)
 
     def _on_change(self, changed):
@@ -128,6 +135,9 @@ class ModeManagerNode(Node):
             return self.reject('control/wrench_command', exc)
         self.wrench = [msg.wrench.force.z, msg.wrench.torque.x, msg.wrench.torque.y, msg.wrench.torque.z]
         self.wrench_t = now_s(self)
+        if self.MIX_ON_WRENCH:
+            self._control()
+            self._wrench_controlled = True
 
     def _on_joints(self, msg: JointState):
         try:
@@ -192,6 +202,12 @@ class ModeManagerNode(Node):
             self.published_mode = key
             self.get_logger().info(f'flight mode {MODE_NAMES[st.mode]}'
                                    + (f' -> {MODE_NAMES[st.target_mode]}' if st.mode != st.target_mode else ''))
+
+    def _on_timer(self):
+        if self._wrench_controlled:    # the demands are driving the mixer
+            self._wrench_controlled = False
+            return
+        self._control()
 
     def _control(self):
         t = now_s(self)
