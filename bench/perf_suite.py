@@ -436,7 +436,7 @@ def main(argv=None):
             if a.variants == 'auto':
                 from tiltwing_control.wing_sync_node import WingSyncNode
                 if hasattr(WingSyncNode, 'PUBLISH_ON_SAMPLE'):
-                    variants.append(('timer', {'wing_sync': ['--timer-design']}))
+                    variants.append(('timer', {'wing_sync': ['--timer-design'], 'mode_manager': ['--timer-design']}))
                 variants.append(('events-executor', {'wing_sync': ['--executor', 'events'],
                                                      'mode_manager': ['--executor', 'events']}))
             R['chain'] = {}

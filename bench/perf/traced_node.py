@@ -12,8 +12,9 @@ content. The overhead is a time_ns() and a list append per message.
     traced_node.py wing_sync|mode_manager --trace OUT.json [--profile OUT.prof] [--timer-design]
                    [--executor events] --ros-args ...
 
---timer-design runs wing_sync with PUBLISH_ON_SAMPLE off (motor commands from its timer
-only: the design before the event-driven publish), for the before/after rows.
+--timer-design turns wing_sync's PUBLISH_ON_SAMPLE and mode_manager's MIX_ON_WRENCH off
+(commands from their timers only: the design before the event-driven publishing), for the
+before/after rows.
 
 Records (all CLOCK_REALTIME ns) written on shutdown:
   rx:  [stamp, callback entry, callback exit] per wings/joint_states (wing_sync) or
@@ -134,7 +135,7 @@ def main():
     ap.add_argument('node', choices=sorted(FACTORIES))
     ap.add_argument('--trace', required=True)
     ap.add_argument('--profile', default='', help='also write a cProfile of the whole process here')
-    ap.add_argument('--timer-design', action='store_true', help='wing_sync: motor commands from the timer only')
+    ap.add_argument('--timer-design', action='store_true', help='commands from the node timers only')
     ap.add_argument('--executor', choices=('single', 'events'), default='single',
                     help="'events': rclpy.experimental.EventsExecutor (C++ event queue) instead of run_node's "
                          "SingleThreadedExecutor")
@@ -142,8 +143,8 @@ def main():
     os.environ['TILTWING_BENCH_TRACE'] = a.trace
     from tiltwing_common.runtime import run_node
     cls = FACTORIES[a.node]()
-    if a.timer_design:
-        cls.PUBLISH_ON_SAMPLE = False
+    if a.timer_design:      # both nodes: the design before the event-driven publishing
+        cls.PUBLISH_ON_SAMPLE = cls.MIX_ON_WRENCH = False
     if a.executor == 'events':
         return run_events(cls, [sys.argv[0]] + rest)
     if not a.profile:
