@@ -57,10 +57,12 @@ def main(argv=None):
                            ('+ output(detail=False) every step', 1, False)):
         c1 = cost_per_step(free, sim_s, rep, output_every=oe, detail=det)
         print(f'  {label:48s} {c1 * 1e6:6.1f} us/step  real-time factor {d.dt_s / c1:5.1f}x')
-    for label, flat in (('rig, DC drive', {'plant_mode': 'rig'}),
-                        ('rig, ideal drive', {'plant_mode': 'rig', 'motor_model': 'ideal'}),
-                        ('free, ideal drive', {'plant_mode': 'free', 'motor_model': 'ideal'})):
-        c = cost_per_step(flat, sim_s, rep)
+    for label, flat, cmd in (('rig, DC drive', {'plant_mode': 'rig'}, (0.8, 0.8)),
+                             ('rig, ideal drive', {'plant_mode': 'rig', 'motor_model': 'ideal'}, (0.8, 0.8)),
+                             ('free, ideal drive', {'plant_mode': 'free', 'motor_model': 'ideal'}, (0.8, 0.8)),
+                             ('free, on the landing gear, throttle 0.3', {'plant_mode': 'free', 'body.ground_enabled': True},
+                              (0.3, 0.3))):
+        c = cost_per_step(flat, sim_s, rep, cmd=cmd)
         print(f'{label:50s} {c * 1e6:6.1f} us/step  real-time factor {d.dt_s / c:5.1f}x')
 
     print('\ncost per step vs blade elements per wing (free flight, default dt):')

@@ -199,6 +199,7 @@ class Plant:
             xy = np.array([(a, w_), (a, -w_), (-a, w_), (-a, -w_)])
             self._gear_pts = np.vstack([np.column_stack([xy, np.full(4, -h_)]), np.column_stack([xy, np.full(4, top)])])
             self._gear_reach = float(np.linalg.norm(self._gear_pts, axis=1).max())
+            self._gear_T = np.ascontiguousarray(self._gear_pts.T)
         self._couple = self._free and p.wing_inertia_coupling
         self._mR2 = m * self._R2
         # added-mass inertia about the flapping axis per cos^2(theta) (matches aero's phiddot term)
@@ -273,7 +274,7 @@ class Plant:
                 raise ValueError(f'position_m: z = {float(position_m[2]):g} m puts the landing gear '
                                  f'{-(float(position_m[2]) + lowest) * 1e3:.1f} mm into the ground; allowed z >= '
                                  f'{-lowest - 1e-3:.4f} m for this orientation (body.ground_enabled)')
-            self._anchor = np.zeros((len(self._gear_pts), 2))
+            self._anchor = np.zeros((2, len(self._gear_pts)))   # touch-down spots (x, y), odom
             self._touch = np.zeros(len(self._gear_pts), dtype=bool)
         elif position_m is None:
             position_m = (0.0, 0.0, 0.0)
@@ -822,40 +823,42 @@ class Plant:
             if self._touch.any():
                 self._touch[:] = False
             return self._NO_CONTACT
-        Rm = np.array(self._R)
-        r = self._gear_pts @ Rm.T                    # lever arms, odom axes
-        z = r[:, 2] + x[2]
-        idx = np.flatnonzero(z < 0.0)
-        touch = self._touch
-        if idx.size == 0:
-            touch[:] = False
+        G = np.array(self._R) @ self._gear_T         # (3, n) lever arms, odom axes
+        gx, gy, gz = G
+        z = gz + x[2]
+        touch = z < 0.0
+        if not touch.any():
+            self._touch = touch
             return self._NO_CONTACT
         b = self.params.body
         k, c = b.gear_stiffness_n_m, b.gear_damping_ns_m
-        r, z = r[idx], z[idx]
         wx, wy, wz = _mv(self._R, self._w)
-        # point velocities v + w x r, as r @ W
-        vel = r @ np.array(((0.0, wz, -wy), (-wz, 0.0, wx), (wy, -wx, 0.0))) + self._v
-        new = idx[~touch[idx]]
-        anchor = self._anchor
-        pos_xy = r[:, :2] + x[:2]
-        anchor[new] = pos_xy[~touch[idx]]
-        touch[:] = False
-        touch[idx] = True
-        F = np.empty((idx.size, 3))
-        fn = np.maximum(-k * z - c * vel[:, 2], 0.0)
-        F[:, 2] = fn
-        ft = -k * (pos_xy - anchor[idx]) - c * vel[:, :2]
-        mag = np.hypot(ft[:, 0], ft[:, 1])
+        v = self._v
+        # point velocities v + w x r
+        vx, vy, vz = np.array(((0.0, -wz, wy), (wz, 0.0, -wx), (-wy, wx, 0.0))) @ G + np.array(v)[:, None]
+        px, py = gx + x[0], gy + x[1]
+        ax, ay = self._anchor
+        new = touch & ~self._touch
+        if new.any():
+            ax[new] = px[new]
+            ay[new] = py[new]
+        self._touch = touch
+        fn = np.maximum(-k * z - c * vz, 0.0) * touch
+        ftx = (-k * (px - ax) - c * vx) * touch
+        fty = (-k * (py - ay) - c * vy) * touch
+        mag = np.hypot(ftx, fty)
         lim = b.gear_friction * fn
         slip = mag > lim
         if slip.any():
-            ft[slip] *= (lim[slip] / mag[slip])[:, None]
-            anchor[idx[slip]] = pos_xy[slip] + ft[slip] / k   # sliding: the anchor follows
-        F[:, :2] = ft
-        Fs = F.sum(axis=0)
-        T = (r[:, (1, 2, 0)] * F[:, (2, 0, 1)] - r[:, (2, 0, 1)] * F[:, (1, 2, 0)]).sum(axis=0)
-        return (float(Fs[0]), float(Fs[1]), float(Fs[2])), (float(T[0]), float(T[1]), float(T[2]))
+            s = lim[slip] / mag[slip]
+            ftx[slip] *= s
+            fty[slip] *= s
+            ax[slip] = px[slip] + ftx[slip] / k      # sliding: the anchor follows
+            ay[slip] = py[slip] + fty[slip] / k
+        F = np.array((ftx, fty, fn))
+        (m00, m01, m02), (m10, m11, m12), (m20, m21, m22) = (G @ F.T).tolist()   # sum of r_i F_j
+        f0, f1, f2 = F.sum(axis=1).tolist()
+        return (f0, f1, f2), (m12 - m21, m20 - m02, m01 - m10)
 
     @property
     def ground_contact_world(self):
