@@ -7,7 +7,9 @@ Prints the real-time factor (simulated s per wall s) of the free-flight
 two-wing model at the default step and blade-element count (DC drive, both
 wings flapping), the same with a node-like output() snapshot every step and at
 250 Hz, and tables of the cost per step against element count and step.
-Best of several repeats (the machine is shared: the load average is printed).
+Best of several repeats (the machine is shared: the load average is printed);
+``--cpu-time`` times with the process CPU clock instead of the wall clock, which a
+loaded machine distorts less (the process is descheduled, not slowed).
 """
 import argparse
 import os
@@ -20,14 +22,17 @@ from tiltwing_sim.params import SimParams  # noqa: E402
 from tiltwing_sim.plant import Plant  # noqa: E402
 
 
+CLOCK = time.perf_counter
+
+
 def cost_per_step(flat, sim_s=1.0, repeats=3, output_every=0, cmd=(0.8, 0.8), detail=True):
-    """Best wall time per step (s) over repeats of sim_s simulated seconds."""
+    """Best time per step (s, CLOCK) over repeats of sim_s simulated seconds."""
     best = float('inf')
     for _ in range(repeats):
         plant = Plant(SimParams.from_flat(flat))
         n = int(round(sim_s / plant.dt_s))
         plant.run(50, cmd, (0.0, 0.0))           # warm up
-        t0 = time.perf_counter()
+        t0 = CLOCK()
         if output_every:
             for i in range(n):
                 plant.step(cmd, (0.0, 0.0))
@@ -35,18 +40,22 @@ def cost_per_step(flat, sim_s=1.0, repeats=3, output_every=0, cmd=(0.8, 0.8), de
                     plant.output(detail)
         else:
             plant.run(n, cmd, (0.0, 0.0))
-        best = min(best, (time.perf_counter() - t0) / n)
+        best = min(best, (CLOCK() - t0) / n)
     return best
 
 
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.split('\n\n')[0])
     ap.add_argument('--quick', action='store_true', help='fewer repeats, shorter runs')
+    ap.add_argument('--cpu-time', action='store_true', help='process CPU time instead of wall time')
     a = ap.parse_args(argv)
+    global CLOCK
+    CLOCK = time.process_time if a.cpu_time else time.perf_counter
     sim_s, rep = (0.5, 2) if a.quick else (2.0, 3)
     d = SimParams()
     print(f'load average {os.getloadavg()[0]:.2f} {os.getloadavg()[1]:.2f} on {os.cpu_count()} cores; '
-          f'default dt_s = {d.dt_s * 1e3:g} ms, n_elements = {d.wing.n_elements}')
+          f'default dt_s = {d.dt_s * 1e3:g} ms, n_elements = {d.wing.n_elements}; '
+          f'{"process CPU" if a.cpu_time else "wall"} time')
     free = {'plant_mode': 'free'}
     c = cost_per_step(free, sim_s, rep)
     print(f'\nfree flight, two wings, DC drive, default dt and n: {c * 1e6:6.1f} us/step  '
