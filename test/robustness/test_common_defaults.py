@@ -2,6 +2,7 @@
 import os
 import subprocess
 import sys
+import time
 
 import pytest
 
@@ -40,3 +41,45 @@ def test_array_parameters_as_rclpy_gives_them_are_range_checked():
     assert "'wind_mps' = 75.0 is out of range" in s.check(array.array('d', [75.0, 0.0, 0.0]))
     assert 'not finite' in s.check(array.array('d', [0.0, float('nan'), 0.0]))
     assert s.check(array.array('d', [1.0, 2.0, 3.0])) is None
+
+
+def _udp_ports():
+    ports = set()
+    for path in ('/proc/net/udp', '/proc/net/udp6'):
+        try:
+            with open(path) as f:
+                next(f)
+                for line in f:
+                    ports.add(int(line.split()[1].rsplit(':', 1)[1], 16))
+        except OSError:
+            pass
+    return ports
+
+
+@pytest.mark.ros
+@pytest.mark.parametrize('given, multicast', [(None, False), ('SUBNET', True)])
+def test_a_node_started_without_a_range_does_not_listen_for_lan_discovery(ros_domain, tmp_path, given, multicast):
+    """Behaviour, not configuration: the DDS participant of a node started with no range set
+    binds no multicast discovery port (7400 + 250 domain); with SUBNET asked for, it does."""
+    from ament_index_python.packages import get_package_prefix, get_package_share_directory
+    from rostest_util import wait_for
+    from tiltwing_common.processes import ProcessGroup
+    if not os.path.exists('/proc/net/udp'):
+        pytest.skip('no /proc/net/udp on this system')
+    group = ProcessGroup(env={'ROS_DOMAIN_ID': str(ros_domain)}, log_dir=str(tmp_path))
+    group.env.pop('ROS_AUTOMATIC_DISCOVERY_RANGE', None)
+    if given:
+        group.env['ROS_AUTOMATIC_DISCOVERY_RANGE'] = given
+    port = 7400 + 250 * ros_domain
+    ctl = get_package_share_directory('tiltwing_control')
+    with group:
+        p = group.start('dihedral_servo', [sys.executable,
+                                           f"{get_package_prefix('tiltwing_control')}/lib/tiltwing_control/dihedral_servo",
+                                           '--ros-args', '--params-file', f'{ctl}/config/control.yaml'])
+        wait_for(lambda: '[dihedral_servo]' in p.output() or p.returncode is not None, 60, what='the node up')
+        assert p.returncode is None, p.output()
+        if multicast:
+            wait_for(lambda: port in _udp_ports(), 20, what=f'multicast discovery port {port} bound')
+        else:
+            time.sleep(1.0)   # not a timing assertion: give a wrong bind the chance to show
+            assert port not in _udp_ports()
