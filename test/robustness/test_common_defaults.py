@@ -83,3 +83,20 @@ def test_a_node_started_without_a_range_does_not_listen_for_lan_discovery(ros_do
         else:
             time.sleep(1.0)   # not a timing assertion: give a wrong bind the chance to show
             assert port not in _udp_ports()
+
+
+def test_params_file_checks_accept_rcl_layouts_and_name_what_is_wrong(tmp_path):
+    from tiltwing_common.params import check_params_files, source_of
+    good = tmp_path / 'good.yaml'
+    good.write_text('/**:\n  ros__parameters:\n    a: 1\n'
+                    'robot1:\n  wing_sync:\n    ros__parameters:\n      sync:\n        gain: 2.0\n')
+    assert check_params_files(['x', '--params-file', str(good)]) is None
+    argv = ['x', '--params-file', str(good)]
+    assert source_of('sync.gain', '/robot1/wing_sync', argv) == f"parameter file '{good}'"
+    assert source_of('sync.gain', '/wing_sync', argv) == 'the command line'     # other namespace
+    assert source_of('a', '/anything', argv + ['-p', 'a:=3']) == 'the command line'
+    bad = tmp_path / 'bad.yaml'
+    bad.write_text('robot1:\n  wing_sync:\n    gain: 2.0\n')
+    assert "section 'robot1/wing_sync/gain' needs a 'ros__parameters'" in check_params_files(['--params-file', str(bad)])
+    bad.write_text('sim: [1, 2\n')
+    assert 'malformed YAML at line 2' in check_params_files(['--params-file', str(bad)])

@@ -113,11 +113,28 @@ def check_params_files(argv: Optional[Sequence[str]] = None) -> Optional[str]:
         if not isinstance(doc, dict):
             return (f"parameter file '{path}': expected a mapping of node names "
                     f"('<node>: {{ros__parameters: {{...}}}}'), got {type(doc).__name__}")
-        for section, body in doc.items():
-            if not isinstance(body, dict) or not isinstance(body.get('ros__parameters'), dict):
-                return (f"parameter file '{path}': section '{section}' needs a "
-                        f"'ros__parameters' mapping")
+        try:
+            _sections(doc)
+        except ValueError as exc:
+            return f"parameter file '{path}': {exc}"
     return None
+
+
+def _sections(doc: dict, prefix: str = '') -> List[tuple]:
+    """[(node name, ros__parameters)] of a parameter file; nested namespaces are joined
+    with '/', as rcl does. ValueError names a section that has no parameters mapping."""
+    out = []
+    for name, body in doc.items():
+        full = f'{prefix}/{name}' if prefix else str(name)
+        if isinstance(body, dict) and 'ros__parameters' in body:
+            if not isinstance(body['ros__parameters'], dict):
+                raise ValueError(f"section '{full}': 'ros__parameters' must be a mapping")
+            out.append((full, body['ros__parameters']))
+        elif isinstance(body, dict) and body:
+            out += _sections(body, full)   # a namespace level
+        else:
+            raise ValueError(f"section '{full}' needs a 'ros__parameters' mapping")
+    return out
 
 
 def _section_matches(section: str, fqn: str) -> bool:
@@ -162,10 +179,12 @@ def source_of(key: str, fqn: str, argv: Optional[Sequence[str]] = None) -> str:
                 doc = yaml.safe_load(f) or {}
         except (OSError, yaml.YAMLError):
             continue
-        for section, body in (doc.items() if isinstance(doc, dict) else ()):
-            if isinstance(body, dict) and isinstance(body.get('ros__parameters'), dict) \
-                    and _section_matches(str(section), fqn) \
-                    and key in _flat(body['ros__parameters']):
+        try:
+            sections = _sections(doc) if isinstance(doc, dict) else []
+        except ValueError:
+            continue
+        for section, params in sections:
+            if _section_matches(section, fqn) and key in _flat(params):
                 found = path
     return f"parameter file '{found}'" if found else 'the command line'
 
