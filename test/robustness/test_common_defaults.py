@@ -97,6 +97,7 @@ def test_params_file_checks_accept_rcl_layouts_and_name_what_is_wrong(tmp_path):
     assert source_of('a', '/anything', argv + ['-p', 'a:=3']) == 'the command line'
     bad = tmp_path / 'bad.yaml'
     bad.write_text('robot1:\n  wing_sync:\n    gain: 2.0\n')
-    assert "section 'robot1/wing_sync/gain' needs a 'ros__parameters'" in check_params_files(['--params-file', str(bad)])
+    assert "section 'robot1/wing_sync' needs a 'ros__parameters' mapping ('gain' is directly under it)" \
+        in check_params_files(['--params-file', str(bad)])
     bad.write_text('sim: [1, 2\n')
     assert 'malformed YAML at line 2' in check_params_files(['--params-file', str(bad)])

@@ -130,10 +130,13 @@ def _sections(doc: dict, prefix: str = '') -> List[tuple]:
             if not isinstance(body['ros__parameters'], dict):
                 raise ValueError(f"section '{full}': 'ros__parameters' must be a mapping")
             out.append((full, body['ros__parameters']))
-        elif isinstance(body, dict) and body:
+        elif isinstance(body, dict) and body and all(isinstance(v, dict) for v in body.values()):
             out += _sections(body, full)   # a namespace level
         else:
-            raise ValueError(f"section '{full}' needs a 'ros__parameters' mapping")
+            stray = next((k for k, v in body.items() if not isinstance(v, dict)), None) \
+                if isinstance(body, dict) else None
+            raise ValueError(f"section '{full}' needs a 'ros__parameters' mapping"
+                             + (f" ('{stray}' is directly under it)" if stray else ''))
     return out
 
 
