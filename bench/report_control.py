@@ -27,7 +27,7 @@ here except the sweeps and the plotting.
    head wind; the wind's holding command; a gain / ESC scan of the paper controller.
 4. PLL lock from several initial phase errors with mismatched motors.
 
-Runtime: well under a minute on the 2-core machine.
+Runtime: about 50 s of CPU (2 min wall-clock on the shared 2-core machine under load).
 """
 from __future__ import annotations
 
@@ -435,26 +435,37 @@ def servo_steps():
     print('  ' + '  '.join(f'{tt:.3f} {np.degrees(p):6.2f} {c:+.2f}' for tt, p, c in
                            zip(t[sel][::2], a['phi'][sel, 0][::2], a['command'][sel, 0][::2])))
 
-    # The 6 m/s head wind backdrives the transmission: the smallest constant command that keeps
-    # the wing from being blown back (bisection, 0.25 s per trial, wing started at rest).
-    print(f'\n{SERVO_WIND_MPS:.0f} m/s head wind, tilt 40 deg: smallest command that keeps a wing at rest from being '
-          'blown back (0: static friction holds it)')
+    # The transmission in command units (sim ESC: V = V_bus (|u| - deadband) / (1 - deadband)).
+    mp = SimParams().motor
+    k_t = mp.k_t
+    stall_per_u = k_t * mp.supply_voltage_v / (mp.resistance_ohm * (1.0 - mp.deadband))   # N m per unit command
+    print(f'\nsim transmission: breakaway command {mp.deadband + mp.static_friction_nm / stall_per_u:.3f}, '
+          f'sliding (Coulomb) command {mp.deadband + mp.coulomb_friction_nm / stall_per_u:.3f}, ESC deadband '
+          f'{mp.deadband:.2f} (windings open: the wing coasts); rotor time constant J R / K_t^2 = '
+          f'{1e3 * mp.rotor_inertia_kgm2 * mp.resistance_ohm / k_t ** 2:.1f} ms (wing inertia adds to it)')
+
+    # The 6 m/s head wind backdrives the transmission: how far a wing at rest is blown back with
+    # no command, and the smallest constant command that holds it (within 0.5 deg for 0.25 s).
+    print(f'\n{SERVO_WIND_MPS:.0f} m/s head wind, tilt 40 deg, wing at rest: blown back with command 0, and the '
+          'smallest command that holds it (within 0.5 deg for 0.25 s; grid 0.01)')
     amp2 = SimParams().mechanism.amplitude_rad / 2.0
     for phi_deg in (-20.0, 0.0, 20.0):
         psi = math.asin(D(phi_deg) / amp2)
-        lo, hi = 0.0, 1.0
-        for _ in range(10):
-            u = 0.5 * (lo + hi)
+        blown, held = {}, None
+        for u in np.arange(0.0, 0.405, 0.01):
             q = make_plant({}, crank_rad=(psi, psi))
             q.reset(crank_rad=(psi, psi), tilt_rad=tdih.GLIDE_TILT)
             q.wind_mps = (-SERVO_WIND_MPS, 0.0, 0.0)
+            dev = 0.0
             for _ in range(250):
-                q.step([u, u], tdih.GLIDE_TILT)
-            if math.degrees(q.output().flap_rad[0]) - phi_deg < -0.2:
-                lo = u
-            else:
-                hi = u
-        print(f'  phi {phi_deg:+5.0f} deg: {hi:.3f}')
+                q.step([float(u), float(u)], tdih.GLIDE_TILT)
+                dev = max(dev, abs(math.degrees(q.output().flap_rad[0]) - phi_deg))
+            blown[round(float(u), 2)] = math.degrees(q.output().flap_rad[0]) - phi_deg
+            if dev < 0.5:
+                held = float(u)
+                break
+        print(f'  phi {phi_deg:+5.0f} deg: command 0 -> blown back {blown[0.0]:+.1f} deg; holds from '
+              + (f'{held:.2f}' if held is not None else 'none up to 0.40'))
 
     # Tuning scan of the paper's controller on the same steps (no wind): gain, command limit, and
     # two ESC set-ups (minimum command outside the deadzone; braking instead of coasting inside it).
