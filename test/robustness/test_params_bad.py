@@ -24,6 +24,8 @@ SIM_CASES = {
                    ["parameter 'plant_mode' = 'orbit'", "'rig', 'free'"]),
     'malformed': ('sim:\n  ros__parameters:\n    wind_mps: [0.0, 0.0\n', ['malformed YAML at line 4']),
     'no_section': ('sim:\n  command_timeout_s: 1.0\n', ["section 'sim' needs a 'ros__parameters'"]),
+    'bad_fault': ('sim:\n  ros__parameters:\n    fault_command: "weak_motor:left:2"\n',
+                  ["parameter 'fault_command'", 'weak_motor value = 2 is out of range; allowed [0, 1]']),
 }
 HAL_CASES = {
     'out_of_range': ('actuator_output:\n  ros__parameters:\n    tilt_limit_rad: 3.0\n',

@@ -26,7 +26,7 @@ from std_msgs.msg import Float64MultiArray
 
 from tiltwing_common import qos
 from tiltwing_common.checks import RejectionThrottle
-from tiltwing_common.params import ParameterError, ParamSpec, declare
+from tiltwing_common.params import ParameterError, ParamSpec, declare, origin
 from tiltwing_common.runtime import run_node
 
 from .actuator_core import ActuatorCore, ActuatorLimits, EscConfig, ServoConfig
@@ -117,7 +117,8 @@ class ActuatorOutputNode(Node):
         if len(set(channels)) != 4:
             raise ParameterError(f'esc.*.channel and servo.*.channel must be four different channels, got {channels}')
         if p['i2c_address'] == 0x70:
-            raise ParameterError("parameter 'i2c_address' = 112 (0x70) is the PCA9685 all-call address")
+            raise ParameterError("parameter 'i2c_address' = 112 (0x70) is the PCA9685 all-call address "
+                                 f"(from {origin(self, 'i2c_address')})")
 
         self.clock = RealClock()
         self._rejections = RejectionThrottle(period_s=1.0)

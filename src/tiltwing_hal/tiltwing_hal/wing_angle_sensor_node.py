@@ -30,7 +30,7 @@ from rclpy.time import Time
 from sensor_msgs.msg import JointState, MagneticField
 
 from tiltwing_common import qos
-from tiltwing_common.params import ParameterError, ParamSpec, declare
+from tiltwing_common.params import ParameterError, ParamSpec, declare, origin
 from tiltwing_common.runtime import run_node
 
 from .calibration import SensorCalibration
@@ -124,9 +124,10 @@ class WingAngleSensorNode(Node):
         p = self.p
         if p['i2c_address'] not in IIC_ADDRESSES:
             raise ParameterError(f"parameter 'i2c_address' = {p['i2c_address']}: allowed "
-                                 f"{', '.join(str(a) for a in IIC_ADDRESSES)} (0x35, 0x22, 0x78, 0x44)")
+                                 f"{', '.join(str(a) for a in IIC_ADDRESSES)} (0x35, 0x22, 0x78, 0x44) "
+                                 f"(from {origin(self, 'i2c_address')})")
         if p['direction'] == 0:
-            raise ParameterError("parameter 'direction' = 0: allowed -1 or 1")
+            raise ParameterError(f"parameter 'direction' = 0: allowed -1 or 1 (from {origin(self, 'direction')})")
         try:
             self.schedule = parse_schedule(p['fault_schedule'])
             if p['fault_command']:
@@ -137,7 +138,8 @@ class WingAngleSensorNode(Node):
             try:
                 cal = SensorCalibration.load(p['calibration_file'])
             except (OSError, ValueError) as exc:
-                raise ParameterError(f"parameter 'calibration_file' = {p['calibration_file']!r}: {exc}") from None
+                raise ParameterError(f"parameter 'calibration_file' = {p['calibration_file']!r} "
+                                     f"(from {origin(self, 'calibration_file')}): {exc}") from None
         else:
             cal = SensorCalibration(zero_offset_rad=p['zero_offset_rad'], direction=p['direction'])
         self.calibration = cal

@@ -192,6 +192,11 @@ def source_of(key: str, fqn: str, argv: Optional[Sequence[str]] = None) -> str:
     return f"parameter file '{found}'" if found else 'the command line'
 
 
+def origin(node: Node, key: str) -> str:
+    """Where `node`'s start-up value of `key` came from, for a node's own cross-checks' messages."""
+    return source_of(key, node.get_fully_qualified_name())
+
+
 #: Parameters rclpy itself declares or reads on every node.
 RCLPY_PARAMETERS = ('use_sim_time', 'start_type_description_service')
 

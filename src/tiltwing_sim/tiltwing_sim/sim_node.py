@@ -4,6 +4,9 @@ ROS plumbing only; the physics is `tiltwing_sim.plant`. Subscribes the actuator
 commands, steps the plant with a fixed integration step at the chosen real-time factor
 (0 = as fast as possible), and publishes joint states, IMU, per-unit wrenches,
 odometry and /clock, each stamped with the simulated time of the measurement.
+Faults are injected through `fault_command` / `fault_schedule` (`tiltwing_sim.faults`,
+docs/safety.md) and reported, as ground truth, on the sim-only diagnostics status
+'sim: injected faults'.
 """
 import time
 
@@ -19,7 +22,7 @@ from std_msgs.msg import Float64MultiArray
 
 from tiltwing_common import qos
 from tiltwing_common.checks import InputError, RejectionThrottle, check_vector
-from tiltwing_common.params import ParameterError, ParamSpec, declare
+from tiltwing_common.params import ParameterError, ParamSpec, declare, origin
 from tiltwing_common.runtime import run_node
 
 from . import faults as faults_mod
@@ -86,11 +89,15 @@ class SimNode(Node):
         try:
             self._fault_schedule = faults_mod.parse_schedule(self.p['fault_schedule'])
         except ValueError as exc:
-            raise ParameterError(f"sim: parameter 'fault_schedule': {exc}") from None
+            raise ParameterError(f"sim: parameter 'fault_schedule' (from {origin(self, 'fault_schedule')}): "
+                                 f"{exc}") from None
         self.faults = faults_mod.FaultInjector(seed=int(self.p.get('seed', 0)))
         self._faults_reported = ()
         if self.p['fault_command']:
-            self._on_change({'fault_command': self.p['fault_command']})
+            reason = self._on_change({'fault_command': self.p['fault_command']})
+            if reason:
+                raise ParameterError(f"sim: parameter 'fault_command' (from {origin(self, 'fault_command')}): "
+                                 f"{reason}")
 
         self.motor_cmd = [0.0, 0.0]
         self.tilt_cmd_rad = [0.0, 0.0]
@@ -118,7 +125,7 @@ class SimNode(Node):
                 raise ParameterError(
                     f"sim: parameter '{k}' = {self.p[k]:g} Hz is not 1/(N dt_s) for a whole N >= 1 "
                     f"(dt_s = {self.dt_s:g} s): allowed e.g. {1 / self.dt_s:g}, {0.5 / self.dt_s:g}, "
-                    f"{0.25 / self.dt_s:g}, {0.2 / self.dt_s:g} Hz")
+                    f"{0.25 / self.dt_s:g}, {0.2 / self.dt_s:g} Hz (from {origin(self, k)})")
             self._every[k] = round(n)
         self._step_count = 0
         self._wall0 = time.monotonic()
