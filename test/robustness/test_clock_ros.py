@@ -166,7 +166,8 @@ def _run(g):
     rehover = fut.done() and fut.result().accepted
     rehover_reason = fut.result().reason if fut.done() else 'no answer within 2 s'
     wait_for(lambda: rec['wing_sync/status'].snapshot(), 10, what='wing_sync/status after the jumps')
-    res = dict(g=g, rec=rec, att_out=att_out, before=before, hover=hover, t_resume=t_resume, rehover=rehover, rehover_reason=rehover_reason,
+    res = dict(g=g, rec=rec, att_out=att_out, before=before, hover=hover, t_resume=t_resume,
+               rehover=rehover, rehover_reason=rehover_reason,
                logs={p.label: p.output() for p in g.group.procs},
                dead=[(p.label, p.returncode, p.output()[-2500:]) for p in g.group.procs if p.returncode is not None])
     return res
@@ -191,7 +192,8 @@ def test_clock_jumping_back_and_stalling_gives_no_nan_and_no_crash(scenario):
                             v = float(kv.value)
                         except ValueError:
                             continue
-                        assert math.isfinite(v) or kv.key.endswith(('_ms', 'jitter_p99_us')), (st.name, kv.key, kv.value)
+                        # only actuator_output runs here; its keys are all finite numbers
+                        assert math.isfinite(v), (st.name, kv.key, kv.value)
             else:
                 bad = [v for v in numbers(m) if not math.isfinite(v)]
                 assert not bad, (topic, m)

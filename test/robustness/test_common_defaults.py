@@ -73,9 +73,9 @@ def test_a_node_started_without_a_range_does_not_listen_for_lan_discovery(ros_do
     port = 7400 + 250 * ros_domain
     ctl = get_package_share_directory('tiltwing_control')
     with group:
-        p = group.start('dihedral_servo', [sys.executable,
-                                           f"{get_package_prefix('tiltwing_control')}/lib/tiltwing_control/dihedral_servo",
-                                           '--ros-args', '--params-file', f'{ctl}/config/control.yaml'])
+        exe = f"{get_package_prefix('tiltwing_control')}/lib/tiltwing_control/dihedral_servo"
+        p = group.start('dihedral_servo', [sys.executable, exe, '--ros-args',
+                                           '--params-file', f'{ctl}/config/control.yaml'])
         wait_for(lambda: '[dihedral_servo]' in p.output() or p.returncode is not None, 60, what='the node up')
         assert p.returncode is None, p.output()
         if multicast:
