@@ -98,9 +98,13 @@ def _ab3(a0, a1, a2, rate, dt):
     if a2 is None:
         inc = 1.5 * a0 - 0.5 * a1
         return inc, (rate + 0.5 * inc * dt) * dt
-    n1, n2 = a0 - a1, a0 - 2.0 * a1 + a2
-    return (a0 + 0.5 * n1 + (5.0 / 12.0) * n2,
-            (rate + (0.5 * a0 + n1 / 6.0 + 0.125 * n2) * dt) * dt)
+    return (_AB3_R0 * a0 + _AB3_R1 * a1 + _AB3_R2 * a2,
+            (rate + (_AB3_A0 * a0 + _AB3_A1 * a1 + _AB3_A2 * a2) * dt) * dt)
+
+
+# AB3 weights: rate (23, -16, 5)/12; angle, the same quadratic integrated twice, (19, -10, 3)/24
+_AB3_R0, _AB3_R1, _AB3_R2 = 23.0 / 12.0, -16.0 / 12.0, 5.0 / 12.0
+_AB3_A0, _AB3_A1, _AB3_A2 = 19.0 / 24.0, -10.0 / 24.0, 3.0 / 24.0
 
 
 def _cross(a, b):
@@ -534,9 +538,8 @@ class Plant:
             a1, a2 = hist[0], hist2[0]
             # AB3 (inlined _ab3: this is the hot path)
             if a2 is not None and a1 is not None:
-                n1, n2 = psidd - a1, psidd - 2.0 * a1 + a2
-                inc_psi = psidd + 0.5 * n1 + 0.4166666666666667 * n2
-                dpsi = (psid + (0.5 * psidd + 0.16666666666666666 * n1 + 0.125 * n2) * dt) * dt
+                inc_psi = _AB3_R0 * psidd + _AB3_R1 * a1 + _AB3_R2 * a2
+                dpsi = (psid + (_AB3_A0 * psidd + _AB3_A1 * a1 + _AB3_A2 * a2) * dt) * dt
             else:
                 inc_psi, dpsi = _ab3(psidd, a1, a2, psid, dt)
             psid_new = psid + inc_psi * dt
@@ -573,9 +576,8 @@ class Plant:
             hist2[1] = None
         a1, a2 = hist[1], hist2[1]
         if a2 is not None and a1 is not None:
-            n1, n2 = thdd - a1, thdd - 2.0 * a1 + a2
-            inc = thdd + 0.5 * n1 + 0.4166666666666667 * n2
-            dth = (thd + (0.5 * thdd + 0.16666666666666666 * n1 + 0.125 * n2) * dt) * dt
+            inc = _AB3_R0 * thdd + _AB3_R1 * a1 + _AB3_R2 * a2
+            dth = (thd + (_AB3_A0 * thdd + _AB3_A1 * a1 + _AB3_A2 * a2) * dt) * dt
         else:
             inc, dth = _ab3(thdd, a1, a2, thd, dt)
         thd_new = thd + inc * dt
