@@ -37,6 +37,12 @@ from perf import analysis as A  # noqa: E402
 WORKER = os.path.join(HERE, 'perf', 'worker.py')
 TRACED = os.path.join(HERE, 'perf', 'traced_node.py')
 CLK_TCK = os.sysconf('SC_CLK_TCK')
+NICE = [0]     # --nice: niceness of every process the suite starts
+
+
+def cmd(argv):
+    """argv, under `nice -n N` when --nice asks for a priority (negative: above the rest of the machine)."""
+    return (['nice', '-n', str(NICE[0])] + list(argv)) if NICE[0] else list(argv)
 
 
 def loadavg() -> str:
@@ -134,9 +140,9 @@ def bench_floor(a, group_factory, tmp):
     res = {}
     pong_out, ping_out = os.path.join(tmp, 'pong.json'), os.path.join(tmp, 'ping.json')
     with group_factory('floor_pp') as g:
-        pong = g.start('pong', [sys.executable, WORKER, 'pong', '--out', pong_out])
+        pong = g.start('pong', cmd([sys.executable, WORKER, 'pong', '--out', pong_out]))
         wait_ready(pong)
-        ping = g.start('ping', [sys.executable, WORKER, 'ping', '--count', str(a.pings), '--out', ping_out])
+        ping = g.start('ping', cmd([sys.executable, WORKER, 'ping', '--count', str(a.pings), '--out', ping_out]))
         wait_exit(ping, 120)
     pp, ow = load_json(ping_out), load_json(pong_out)['one_way_ns']
     res['pingpong'] = {k: {'rtt': A.summary_ms(v['rtt_ns']), 'lost': v['lost'],
@@ -148,10 +154,10 @@ def bench_floor(a, group_factory, tmp):
     rates = [317, 1000] + a.flood_rates
     sched = ','.join([f'warmup@500:0.5', f'317:{w}', f'1000:{w}'] + [f'{r}:{a.flood_s}' for r in a.flood_rates])
     with group_factory('floor_stream') as g:
-        sink = g.start('sink', [sys.executable, WORKER, 'sink', 'bench/stream=js', '--out', sink_out])
+        sink = g.start('sink', cmd([sys.executable, WORKER, 'sink', 'bench/stream=js', '--out', sink_out]))
         wait_ready(sink)
-        src = g.start('source', [sys.executable, WORKER, 'source', '--topic', 'bench/stream', '--schedule', sched,
-                                 '--pause-s', '0.3', '--out', src_out])
+        src = g.start('source', cmd([sys.executable, WORKER, 'source', '--topic', 'bench/stream', '--schedule', sched,
+                                 '--pause-s', '0.3', '--out', src_out]))
         with CpuSampler([sink, src]) as cpu:
             wait_exit(src, 120)
         time.sleep(0.3)
@@ -185,9 +191,9 @@ def bench_chain(a, group_factory, tmp, label, extra, profile=False):
     w = a.window_s
     segs = [f'warmup@500:{a.warmup_s}', f'317:{w}', f'1000:{w}'] + [f'{r}:{a.flood_s * 2}' for r in a.chain_rates]
     with group_factory(f'chain_{label}') as g:
-        sink = g.start('sink', [sys.executable, WORKER, 'sink', 'actuators/motor_command=cmd',
+        sink = g.start('sink', cmd([sys.executable, WORKER, 'sink', 'actuators/motor_command=cmd',
                                 'actuators/tilt_command=cmd', 'wing_sync/status=sync', 'flight_mode=mode',
-                                '--out', paths['sink']])
+                                '--out', paths['sink']]))
         wait_ready(sink)
         nodes = []
         for name in ('wing_sync', 'mode_manager'):
@@ -195,11 +201,11 @@ def bench_chain(a, group_factory, tmp, label, extra, profile=False):
             opts = ['--trace', paths[name]] + extra.get(name, [])
             if profile:
                 opts += ['--profile', os.path.join(tmp, f'{label}_{name}.prof')]
-            nodes.append(g.start(name, [sys.executable, TRACED, name] + opts + act.args + act.ros_args()))
+            nodes.append(g.start(name, cmd([sys.executable, TRACED, name] + opts + act.args + act.ros_args())))
         time.sleep(0.5)
         with CpuSampler(nodes + [sink]) as cpu:
-            src = g.start('source', [sys.executable, WORKER, 'source', '--schedule', ','.join(segs), '--wait-subs', '2',
-                                     '--wrench-hz', '100', '--out', paths['source']])
+            src = g.start('source', cmd([sys.executable, WORKER, 'source', '--schedule', ','.join(segs), '--wait-subs', '2',
+                                     '--wrench-hz', '100', '--out', paths['source']]))
             t_req, attempts, out = set_mode(g.env)
             wait_exit(src, 300)
         time.sleep(0.3)
@@ -242,12 +248,12 @@ def bench_graph(a, group_factory, tmp):
     sink_out = os.path.join(tmp, 'graph_sink.json')
     res = {}
     with group_factory('graph') as g:
-        sink = g.start('sink', [sys.executable, WORKER, 'sink', 'actuators/motor_command=cmd',
+        sink = g.start('sink', cmd([sys.executable, WORKER, 'sink', 'actuators/motor_command=cmd',
                                 'actuators/tilt_command=cmd', 'wing_sync/status=sync', 'flight_mode=mode',
-                                '--out', sink_out])
+                                '--out', sink_out]))
         wait_ready(sink)
         t_launch = time.time_ns()
-        nodes = [g.start(act.label, act.command(sys.executable)) for act in acts]
+        nodes = [g.start(act.label, cmd(act.command(sys.executable))) for act in acts]
         with CpuSampler(nodes) as cpu:
             t_req, attempts, _ = set_mode(g.env)
             # steady hover: wait for the lock, then the CPU window
@@ -283,13 +289,13 @@ def bench_graph(a, group_factory, tmp):
 # ============================================================================ sim
 def bench_sim(a):
     res = {}
-    core = subprocess.run([sys.executable, os.path.join(HERE, 'bench_sim_core.py')] + (['--quick'] if a.quick else []),
+    core = subprocess.run(cmd([sys.executable, os.path.join(HERE, 'bench_sim_core.py')] + (['--quick'] if a.quick else [])),
                           capture_output=True, text=True, timeout=900)
     res['core_text'] = core.stdout
     m = re.search(r'default dt and n:\s+([\d.]+) us/step\s+real-time factor\s+([\d.]+)x', core.stdout)
     if m:
         res['core_us_per_step'], res['core_rtf'] = float(m.group(1)), float(m.group(2))
-    node = subprocess.run([sys.executable, os.path.join(HERE, 'bench_sim_node.py'), '--seconds', str(a.sim_node_s)],
+    node = subprocess.run(cmd([sys.executable, os.path.join(HERE, 'bench_sim_node.py'), '--seconds', str(a.sim_node_s)]),
                           capture_output=True, text=True, timeout=300)
     res['node_text'] = node.stdout
     m = re.search(r'real-time factor\s+([\d.]+)x', node.stdout)
@@ -304,7 +310,8 @@ def fmt(x, spec='.3f'):
 
 
 def report(R):
-    lines = [f"machine: {R['cores']} cores, load average before {R['load_before']}, after {R['load_after']}",
+    lines = [f"machine: {R['cores']} cores, load average before {R['load_before']}, after {R['load_after']}; "
+             f"benchmark processes at niceness {R['nice']}",
              f"mode: {'quick' if R['quick'] else 'full'}; wall time of the suite {R['suite_s']:.0f} s", '']
     if 'floor' in R:
         F = R['floor']
@@ -328,8 +335,15 @@ def report(R):
         lines.append('CORES without ROS (us per call, p50/p99; load average %.2f)' % R['core']['load_average'])
         lines.append(f"  wing_sync per sample (2 estimator updates + synchroniser): {ws['p50']:.0f}/{ws['p99']:.0f}"
                      f"  = {ws['p50'] * 0.1:.0f} % of a core at 1 kHz")
+        wb = R['core'].get('wing_sync_per_sample_python_bool_us')
+        if wb:
+            lines.append(f"    with the estimator's accept flag a Python bool (proposal):  {wb['p50']:.0f}/{wb['p99']:.0f}"
+                         f"  = {wb['p50'] * 0.1:.0f} % of a core at 1 kHz")
         lines.append(f"  mode_manager per tick (mode machine + HOVER allocation):    {mm['p50']:.0f}/{mm['p99']:.0f}"
                      f"  = {mm['p50'] * 0.01:.0f} % of a core at 100 Hz")
+        it = R['core'].get('mode_manager_per_tick_us_vs_newton_iterations', {})
+        if it:
+            lines.append('    p50 vs mixer.newton_iterations: ' + ', '.join(f'{k}: {v:.0f}' for k, v in it.items()))
         lines.append('')
     floor_p99 = {k: R['floor']['stream'][k]['one_way']['p99_ms'] for k in ('317', '1000')} if 'floor' in R else {}
     for label, C in R.get('chain', {}).items():
@@ -389,29 +403,33 @@ def main(argv=None):
     ap.add_argument('--only', default='floor,core,chain,graph,sim', help='comma list of floor, core, chain, graph, sim')
     ap.add_argument('--out', default='out/bench/perf.json')
     ap.add_argument('--profile', action='store_true', help='chain run under cProfile as well (.prof next to --out)')
+    ap.add_argument('--nice', type=int, default=0,
+                    help='niceness of the started processes (e.g. -10: ahead of the rest of a shared machine, as a '
+                         'flight computer would run its graph; needs root)')
     ap.add_argument('--raw-dir', default='', help='keep the raw records and logs here (default: a temporary folder)')
     ap.add_argument('--variants', default='auto',
                     help="chain variants: 'auto' (as built; wing_sync's timer-only design if it has PUBLISH_ON_SAMPLE; "
                          "both nodes on rclpy's EventsExecutor) or 'default' (as built only)")
     a = ap.parse_args(argv)
     q = a.quick
-    a.pings = 500 if q else 2000
-    a.window_s = 3.0 if q else 8.0
+    a.pings = 300 if q else 2000
+    a.window_s = 2.0 if q else 8.0
     a.flood_s = 1.0
-    a.flood_rates = [2000, 3000, 4000, 6000] if q else [2000, 2500, 3000, 4000, 5000, 6000]
-    a.chain_rates = [2000, 3000] if q else [2000, 2500, 3000, 4000]
-    a.warmup_s = 5.0
-    a.graph_settle_s = 6.0 if q else 8.0
-    a.graph_window_s = 5.0 if q else 15.0
-    a.sim_node_s = 4.0 if q else 10.0
+    a.flood_rates = [2000, 3000, 4000] if q else [2000, 2500, 3000, 4000, 5000, 6000]
+    a.chain_rates = [2000] if q else [2000, 2500, 3000, 4000]
+    a.warmup_s = 4.0 if q else 5.0
+    a.graph_settle_s = 5.0 if q else 8.0
+    a.graph_window_s = 4.0 if q else 15.0
+    a.sim_node_s = 3.0 if q else 10.0
     if a.smoke:
         q = a.quick = True
         a.pings, a.window_s, a.flood_rates, a.chain_rates = 50, 0.5, [2000], []
         a.warmup_s, a.graph_settle_s, a.graph_window_s, a.sim_node_s = 3.0, 2.0, 1.0, 2.0
     only = set(a.only.split(','))
+    NICE[0] = a.nice
 
     from tiltwing_common.processes import ProcessGroup, private_domain
-    R = {'quick': q, 'cores': os.cpu_count(), 'load_before': loadavg(), 'started_utc': time.strftime('%Y-%m-%dT%H:%M:%SZ', time.gmtime())}
+    R = {'quick': q, 'nice': a.nice, 'cores': os.cpu_count(), 'load_before': loadavg(), 'started_utc': time.strftime('%Y-%m-%dT%H:%M:%SZ', time.gmtime())}
     t_start = time.monotonic()
     os.makedirs(os.path.dirname(os.path.abspath(a.out)), exist_ok=True)
     with private_domain(160, 230) as domain, tempfile.TemporaryDirectory(prefix='perf_') as tmp:
@@ -428,8 +446,8 @@ def main(argv=None):
         if 'floor' in only:
             R['floor'] = bench_floor(a, group_factory, tmp)
         if 'core' in only:
-            r = subprocess.run([sys.executable, os.path.join(HERE, 'perf', 'core_costs.py'), '--json']
-                               + (['--quick'] if q else []), capture_output=True, text=True, timeout=600)
+            r = subprocess.run(cmd([sys.executable, os.path.join(HERE, 'perf', 'core_costs.py'), '--json']
+                                   + (['--quick'] if q else [])), capture_output=True, text=True, timeout=600)
             R['core'] = json.loads(r.stdout.strip().splitlines()[-1])
         if 'chain' in only:
             variants = [('default', {})]

@@ -6,6 +6,7 @@
 * wing_sync, per wing-angle sample: PhaseEstimator.update for both wings, then the
   estimates and WingSynchroniser.update (one motor command), on two wings flapping at
   10 Hz, sampled at 1 kHz, defaults of config/control.yaml (the ParamSpec defaults).
+* the same with one proposed change, patched in this process only (python_bool_accept).
 * mode_manager, per control tick: ModeMachine.update + Mixer.allocate in HOVER at hover
   thrust with a small varying moment demand.
 Best of a few repeats (median per call inside each), with the machine's load average.
@@ -49,8 +50,8 @@ def wing_sync_cost(n: int, rate_hz: float = 1000.0):
     return per[len(per) // 2], per[int(0.99 * len(per))]
 
 
-def mode_manager_cost(n: int, rate_hz: float = 100.0):
-    mixer_cfg, mode_cfg = mode_manager_configs(defaults(MODE_MANAGER))
+def mode_manager_cost(n: int, rate_hz: float = 100.0, **overrides):
+    mixer_cfg, mode_cfg = mode_manager_configs({**defaults(MODE_MANAGER), **overrides})
     mixer = Mixer(mixer_cfg)
     machine = ModeMachine(mode_cfg, t_s=0.0)
     mixer.reset([0.0, 0.0, 0.0, 0.0], 0.0)
@@ -70,12 +71,40 @@ def mode_manager_cost(n: int, rate_hz: float = 100.0):
     return per[len(per) // 2], per[int(0.99 * len(per))]
 
 
+def python_bool_accept():
+    """Proposal, measured here only: PhaseEstimator._correct returning a Python bool.
+
+    It returns ``abs(innov) <= gate`` on numpy scalars, a numpy bool; the estimator keeps
+    the last 64 in a deque and counts the rejects every sample, and deque.count compares
+    numpy bools about 300x slower than Python bools (the profile in docs/performance.md).
+    Patched in this process only: the core itself is not changed by the benchmark."""
+    orig = PhaseEstimator._correct
+
+    def _correct(self, phi):
+        return bool(orig(self, phi))
+    PhaseEstimator._correct = _correct
+    return orig
+
+
 def measure(quick: bool):
     rep = 2 if quick else 4
-    ws = min((wing_sync_cost(1000 if quick else 4000) for _ in range(rep)), key=lambda x: x[0])
+    n = 1000 if quick else 4000
+    ws = min((wing_sync_cost(n) for _ in range(rep)), key=lambda x: x[0])
     mm = min((mode_manager_cost(200 if quick else 800) for _ in range(rep)), key=lambda x: x[0])
+    orig = python_bool_accept()
+    try:
+        wsb = min((wing_sync_cost(n) for _ in range(rep)), key=lambda x: x[0])
+    finally:
+        PhaseEstimator._correct = orig
+    by_iter = {}
+    for it in (1, 2, 4, 8):
+        c = min((mode_manager_cost(100 if quick else 400, **{'mixer.newton_iterations': it}) for _ in range(rep)),
+                key=lambda x: x[0])
+        by_iter[it] = c[0] * 1e6
     return {'load_average': os.getloadavg()[0],
+            'mode_manager_per_tick_us_vs_newton_iterations': by_iter,
             'wing_sync_per_sample_us': {'p50': ws[0] * 1e6, 'p99': ws[1] * 1e6},
+            'wing_sync_per_sample_python_bool_us': {'p50': wsb[0] * 1e6, 'p99': wsb[1] * 1e6},
             'mode_manager_per_tick_us': {'p50': mm[0] * 1e6, 'p99': mm[1] * 1e6}}
 
 
@@ -92,8 +121,13 @@ def main(argv=None):
     print(f"load average {r['load_average']:.2f}")
     print(f"wing_sync core per sample (2 estimator updates + synchroniser): p50 {ws['p50']:7.1f} us  p99 {ws['p99']:7.1f} us"
           f"  -> {ws['p50'] * 0.1:.1f} % of a core at 1 kHz")
+    wb = r['wing_sync_per_sample_python_bool_us']
+    print(f"  the same with the estimator's accept flag as a Python bool (proposal): p50 {wb['p50']:7.1f} us  "
+          f"p99 {wb['p99']:7.1f} us  ({ws['p50'] / wb['p50']:.1f}x less)")
     print(f"mode_manager core per tick (mode machine + HOVER allocation):    p50 {mm['p50']:7.1f} us  p99 {mm['p99']:7.1f} us"
           f"  -> {mm['p50'] * 0.01:.1f} % of a core at 100 Hz")
+    print('  p50 vs mixer.newton_iterations: '
+          + ', '.join(f'{k}: {v:.0f} us' for k, v in r['mode_manager_per_tick_us_vs_newton_iterations'].items()))
     return 0
 
 

@@ -133,8 +133,9 @@ def test_core_costs_prints_its_fields():
                        capture_output=True, text=True, timeout=300)
     assert r.returncode == 0, r.stderr
     d = json.loads(r.stdout.strip().splitlines()[-1])
-    for key in ('wing_sync_per_sample_us', 'mode_manager_per_tick_us'):
+    for key in ('wing_sync_per_sample_us', 'wing_sync_per_sample_python_bool_us', 'mode_manager_per_tick_us'):
         assert d[key]['p50'] > 0 and d[key]['p99'] >= d[key]['p50']
+    assert sorted(int(k) for k in d['mode_manager_per_tick_us_vs_newton_iterations']) == [1, 2, 4, 8]
 
 
 def test_smoke_run_of_the_suite_writes_its_json(tmp_path):
