@@ -10,15 +10,19 @@
   <arg name="plant" default="sim" description="sim (tiltwing_sim) or hal (tiltwing_hal)"/>
   <arg name="out_dir" default="out/mission" description="report folder (CSV, summary, plots)"/>
   <arg name="quick" default="false" description="true: every hold shortened (the launch test)"/>
+  <arg name="real_time_factor" default="1.0"
+       description="simulated plant: simulated s per wall s (every node runs on the sim clock)"/>
+  <arg name="glide_airspeed_mps" default="6.0"
+       description="free stream of the glide phase (the paper's fan: 6 m/s), set on the sim's wind_mps; 0: still air"/>
   <include file="$(find-pkg-share tiltwing_control)/launch/flight.launch.xml">
     <arg name="plant" value="$(var plant)"/>
   </include>
   <node pkg="tiltwing_control" exec="mission" name="mission" output="screen" on_exit="shutdown"
-        args="--out $(var out_dir)" unless="$(var quick)">
+        args="--out $(var out_dir) --glide-airspeed-mps $(var glide_airspeed_mps)" unless="$(var quick)">
     <param from="$(find-pkg-share tiltwing_control)/config/control_$(var plant).yaml"/>
   </node>
   <node pkg="tiltwing_control" exec="mission" name="mission" output="screen" on_exit="shutdown"
-        args="--out $(var out_dir) --quick" if="$(var quick)">
+        args="--out $(var out_dir) --glide-airspeed-mps $(var glide_airspeed_mps) --quick" if="$(var quick)">
     <param from="$(find-pkg-share tiltwing_control)/config/control_$(var plant).yaml"/>
   </node>
 </launch>

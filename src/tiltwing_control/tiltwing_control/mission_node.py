@@ -7,7 +7,7 @@ parameter (optional), and records ``flight_mode``, ``wing_sync/status``,
 progress line per phase and writes the report of ``tiltwing_control.mission`` (CSV, summary
 table, PNG plots). Times are the graph's clock (``use_sim_time`` on the simulated plant).
 
-    mission --out out/mission [--quick] [--no-wind] [--timeout-s 600]   (plus --ros-args ...)
+    mission --out out/mission [--quick] [--glide-airspeed-mps 6] [--no-wind] [--timeout-s 600]   (plus --ros-args ...)
 
 Exit code 0 when every phase was accepted and reached its mode, 1 otherwise.
 """
@@ -34,7 +34,7 @@ from tiltwing_msgs.msg import FlightMode, WingSync
 from tiltwing_msgs.srv import SetMode
 
 from tiltwing_common import qos
-from tiltwing_common.runtime import BackgroundSpinner
+from tiltwing_common.runtime import BackgroundSpinner, localhost_by_default
 
 from . import mission as ms
 
@@ -185,6 +185,12 @@ def fly(node: MissionClient, plan, wind: bool, deadline: float, log=print):
             if why:
                 notes.append(f'{ph.name}: wind not set: {why}')
         accepted, reason = node.request_mode(ph.mode)
+        # A guard that is not met yet (e.g. no wing feedback right after start-up) is retried
+        # within the phase timeout, as a person at the CLI would; other refusals end the mission.
+        while not accepted and 'guard not met' in reason and node.now_s() - t0 < ph.timeout_s \
+                and time.monotonic() < deadline:
+            time.sleep(0.5)
+            accepted, reason = node.request_mode(ph.mode)
         log(f'[{i}/{len(plan)}] {ph.name}: set_mode {ms.MODE_NAMES[ph.mode]} '
             f'{"accepted" if accepted else "refused"}: {reason}')
         reported = None
@@ -224,18 +230,23 @@ def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument('--out', default='out/mission', help='report folder')
     ap.add_argument('--quick', action='store_true', help='every hold shortened (the launch test)')
-    ap.add_argument('--no-wind', action='store_true', help='do not set the simulated wind for the glide')
+    ap.add_argument('--glide-airspeed-mps', type=float, default=6.0,
+                    help="free stream of the glide (the paper's 6 m/s fan), set on the sim's wind_mps toward -x")
+    ap.add_argument('--no-wind', action='store_true', help='do not touch the simulated wind (e.g. on hardware)')
     ap.add_argument('--sim-node', default='sim', help='name of the simulated plant node (its wind_mps parameter)')
     ap.add_argument('--timeout-s', type=float, default=600.0, help='give up after this much wall time')
     ap.add_argument('--plant-timeout-s', type=float, default=30.0,
                     help='give up if the plant sends no joint state for this long (wall time)')
     a = ap.parse_args(remove_ros_args(argv)[1:])
+    if not (math.isfinite(a.glide_airspeed_mps) and 0.0 <= a.glide_airspeed_mps <= 30.0):
+        ap.error(f'--glide-airspeed-mps = {a.glide_airspeed_mps} outside the allowed range [0, 30]')
     for name in ('timeout_s', 'plant_timeout_s'):
         v = getattr(a, name)
         if not (math.isfinite(v) and 0.0 < v <= 1e5):
             ap.error(f'--{name.replace("_", "-")} = {v} outside the allowed range (0, 100000]')
-    plan = ms.paper_mission(quick=a.quick)
+    plan = ms.paper_mission(quick=a.quick, glide_wind_mps=(-a.glide_airspeed_mps, 0.0, 0.0))
     out = Path(a.out)
+    localhost_by_default()
     rclpy.init(args=argv)
     node = MissionClient(a.sim_node)
     phases, notes, error = [], [], None

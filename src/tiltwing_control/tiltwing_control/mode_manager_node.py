@@ -168,6 +168,12 @@ class ModeManagerNode(Node):
             return self.reject('glide/servo_motor_command', exc)
         self.servo_cmd = [float(d[0]), float(d[1])]
         self.servo_t = now_s(self)
+        # The glide servo is a position loop through this node and wing_sync: forward its
+        # command at once (waiting for the 100 Hz tick adds up to 10 ms, and 20 ms of chain
+        # latency makes the servo hunt: bench/servo_latency.py).
+        st = self.last_state
+        if st is not None and st.motor_owner == 'servo':
+            self.pub_demand.publish(Float64MultiArray(data=list(self.servo_cmd)))
 
     def _inputs(self, t) -> ModeInputs:
         fb = all(ft is not None and t - ft <= self.p['feedback_timeout_s'] for ft in self.feedback_t)

@@ -99,6 +99,10 @@ class BackgroundSpinner:
             self.executor.spin()
         except ExternalShutdownException:
             pass
+        except Exception:
+            # Ctrl-C shuts the context down under a running wait: that is the shutdown.
+            if self.executor.context.ok():
+                raise
 
     def start(self) -> 'BackgroundSpinner':
         self._thread.start()
