@@ -42,7 +42,7 @@ from .modes import DIRECTIONAL, MODE_NAMES, ModeInputs, ModeMachine, mode_name
 from .ros_util import Rejections, joint_samples, now_s, param_specs, stamp_s
 
 NODE_PARAMS = [
-    ParamSpec('control_rate_hz', 100.0, 'mixer / command rate, Hz', 1.0, 2000.0, dynamic=False),
+    ParamSpec('control_rate_hz', 100.0, 'fill-in mixer rate without wrench demands (each demand is mixed at once), Hz', 1.0, 2000.0, dynamic=False),
     ParamSpec('wrench_timeout_s', 0.3, 'a wrench demand older than this is replaced by the default demand, s',
               0.001, 60.0),
     ParamSpec('default_thrust_n', 0.294, 'thrust demand (N) without a fresh wrench command (moments 0); '

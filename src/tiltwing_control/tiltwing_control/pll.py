@@ -284,7 +284,7 @@ class PhaseEstimator:
         # little about the phase) and is worked off with the innovation clipped to the gate
         # (Huber), so no single sample can throw the state far.
         gate = c.innovation_gate_sigma * math.sqrt(s)
-        accepted = abs(innov) <= gate
+        accepted = bool(abs(innov) <= gate)    # a Python bool: deque.count over numpy bools is 300x slower
         if not accepted:
             self._rejects += 1
             self.rejected_samples += 1

@@ -28,7 +28,7 @@ from .validation import wrap_pi
 NODE_PARAMS = [
     ParamSpec('left_joint', 'left_flap', 'joint name of the left flapping angle', dynamic=False),
     ParamSpec('right_joint', 'right_flap', 'joint name of the right flapping angle', dynamic=False),
-    ParamSpec('control_rate_hz', 250.0, 'motor command rate, Hz', 1.0, 5000.0, dynamic=False),
+    ParamSpec('control_rate_hz', 250.0, 'fill-in motor command rate without wing samples (each sample commands at once), Hz', 1.0, 5000.0, dynamic=False),
     ParamSpec('status_rate_hz', 50.0, 'wing_sync/status rate, Hz', 0.1, 1000.0, dynamic=False),
     ParamSpec('demand_timeout_s', 0.2, 'no motor demand for this long: one zero command, then silence, s',
               0.001, 60.0),
