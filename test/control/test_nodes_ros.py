@@ -96,10 +96,17 @@ def test_modes_sync_and_glide_over_dds(ros_graph, ns):
         wait(lambda: mode.msg.mode == FlightMode.HOVER, 30.0, 'HOVER reported')
         wait(lambda: sync.msg is not None and sync.msg.locked, 30.0, 'wing_sync/status locked')
         wait(lambda: motor.msg is not None and min(motor.msg.data) > 0.1, 30.0, 'flapping motor commands')
-        # Bad input is refused and never reaches an actuator.
+        # Bad input is refused (naming the field) and never reaches an actuator. Sent until the
+        # refusal is logged: with the 50 Hz demand stream on a keep-last-10 topic one sample can
+        # be overwritten before a busy subscriber takes it.
         bad = WrenchStamped()
         bad.wrench.torque.x = math.nan
-        wrench_pub.publish(bad)
+
+        def refused():
+            wrench_pub.publish(bad)
+            return 'wrench.torque' in g.output('mode_manager')
+        wait(refused, 30.0, 'the NaN wrench refused naming wrench.torque')
+        assert motor.msg is not None and all(math.isfinite(v) for v in motor.msg.data)
         # Glide: flapping stops, the servo takes the motors; a dihedral command is accepted.
         r = call(node, client, FlightMode.GLIDE)
         assert r.accepted, r.reason
@@ -119,7 +126,6 @@ def test_modes_sync_and_glide_over_dds(ros_graph, ns):
     codes = g.stop_processes()
     for label in ('wing_sync', 'mode_manager', 'dihedral_servo'):
         assert codes.get(label) in (0, -2, 130, None), (label, codes, g.output(label))
-    assert 'wrench.torque' in g.output('mode_manager')      # the NaN demand was refused with its field
 
 
 def test_stale_sync_status_in_hover_is_reported_and_handled(ros_graph):
