@@ -27,6 +27,8 @@
     estimator.max_gap_s: 0.1                                 # a longer gap between samples re-initialises, s
     estimator.stale_timeout_s: 0.1                           # no sample for longer: estimate invalid, s
     estimator.converged_phase_sigma_rad: 0.4363323129985824  # 25 deg; phase sigma below which the estimate is valid, rad
+    estimator.freeze_band_rad: 0.0001                        # samples this close count as one repeated value (frozen sensor), rad
+    estimator.freeze_window_s: 0.02                          # one value repeated this long while flapping: invalid, s
     sync.plant_gain_rad_per_s: 60.0                          # d(omega)/d(throttle) of one wing, rad/s per unit (gain design)
     sync.plant_time_constant_s: 0.012                        # wing speed time constant, s (bounds the loop bandwidth)
     sync.loop_bandwidth_hz: 2.0                              # phase-loop natural frequency, Hz (<= 0.5/(2 pi tau))

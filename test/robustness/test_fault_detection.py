@@ -23,9 +23,6 @@ def test_small_noise_is_ridden_through_locked():
     assert r['locked_before'] and r['unlocked_s'] is None and r['max_true_error_rad'] < 0.2, r
 
 
-@pytest.mark.xfail(strict=True, reason='control bug (issue 7, reported): the phase estimator keeps a frozen '
-                   'wing angle valid for ~0.3 s; meanwhile the synchroniser trims on it and drives the true '
-                   'phase error to 180 deg (python test/robustness/fault_detection.py)')
 def test_a_frozen_sensor_is_not_trusted():
     r = run('freeze:left/0.5')
     assert r['invalid_s'] is not None and r['invalid_s'] <= 0.15, r

@@ -84,6 +84,8 @@ WING_SYNC = _table([
     _r('estimator.max_gap_s', 'estimator', 'max_gap_s', 'a longer gap between samples re-initialises, s', 1e-4, 10.0),
     _r('estimator.stale_timeout_s', 'estimator', 'stale_timeout_s', 'no sample for longer: estimate invalid, s', 1e-4, 10.0),
     _r('estimator.converged_phase_sigma_rad', 'estimator', 'converged_phase_sigma_rad', 'phase sigma below which the estimate is valid, rad', 1e-4, PI),
+    _r('estimator.freeze_band_rad', 'estimator', 'freeze_band_rad', 'samples within this of each other count as one repeated value (frozen sensor), rad', 0.0, 0.1),
+    _r('estimator.freeze_window_s', 'estimator', 'freeze_window_s', 'one value repeated this long while flapping: frozen sensor, estimate invalid, s', 1e-4, 10.0),
     _r('sync.plant_gain_rad_per_s', 'sync', 'plant_gain_rad_per_s', 'd(omega)/d(throttle) of one wing, rad/s per unit (gain design)', 1e-3, 1e4),
     _r('sync.plant_time_constant_s', 'sync', 'plant_time_constant_s', 'wing speed time constant, s (bounds the loop bandwidth)', 1e-4, 10.0),
     _r('sync.loop_bandwidth_hz', 'sync', 'loop_bandwidth_hz', 'phase-loop natural frequency, Hz (<= 0.5/(2 pi tau))', 1e-3, 50.0),

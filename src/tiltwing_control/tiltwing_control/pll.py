@@ -65,6 +65,10 @@ class EstimatorConfig:
     max_gap_s: float = 0.1                         # a longer gap re-initialises
     stale_timeout_s: float = 0.1                   # no sample for longer: estimate invalid
     converged_phase_sigma_rad: float = math.radians(25.0)
+    # A frozen sensor repeats one value; a flapping wing never stays within this band for this
+    # long (at the reversals about 3 ms within 0.5 deg), so that re-initialises (invalid).
+    freeze_band_rad: float = 1.0e-4
+    freeze_window_s: float = 0.02
 
     def __post_init__(self):
         check_positive('min_frequency_hz', self.min_frequency_hz, 100.0)
@@ -83,6 +87,8 @@ class EstimatorConfig:
         check_positive('max_gap_s', self.max_gap_s, 10.0)
         check_positive('stale_timeout_s', self.stale_timeout_s, 10.0)
         check_positive('converged_phase_sigma_rad', self.converged_phase_sigma_rad, math.pi)
+        check_range('freeze_band_rad', self.freeze_band_rad, 0.0, 0.1)
+        check_positive('freeze_window_s', self.freeze_window_s, 10.0)
 
 
 @dataclass(frozen=True)
@@ -161,8 +167,10 @@ class PhaseEstimator:
         self._recent: Deque[bool] = deque(maxlen=64)
         self._disagree_since: Optional[float] = None
         self._omega_avg = 0.0
+        self._still: Optional[Tuple[float, float]] = None   # (since t, phi) of a run of equal samples
         self.rejected_samples = 0
         self.reinitialisations = 0
+        self.freezes = 0
         self._det.reset()
 
     @property
@@ -179,6 +187,12 @@ class PhaseEstimator:
             self._reinit()
         prev_t = self._t
         self._t = t
+        if self._still is None or abs(phi - self._still[1]) > c.freeze_band_rad:
+            self._still = (t, phi)
+        elif self._initialised and t - self._still[0] >= c.freeze_window_s:
+            self.freezes += 1
+            self._reinit()      # invalid until the wing is seen flapping again
+            return
         self._det.add(t, phi)
         if not self._initialised:
             self._try_initialise(t, phi)
