@@ -67,6 +67,8 @@ def _echo_qos(node, a, qos, QoSProfile):
 
 
 def main(argv=None) -> int:
+    from .runtime import localhost_by_default
+    localhost_by_default()      # the same host-only default as every node (docs/safety.md)
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     sub = ap.add_subparsers(dest='verb', required=True)
     p = sub.add_parser('pub', help='publish one message (reliable QoS), like ros2 topic pub --once')

@@ -7,6 +7,7 @@ import os
 import signal
 import sys
 import threading
+import time
 from typing import Callable, Optional
 
 import rclpy
@@ -65,9 +66,16 @@ def run_node(factory: Callable[[], Node], args: Optional[list] = None) -> int:
         print(f'error: {exc}', file=sys.stderr)
         code = 2
     except Exception:
-        # A callback that was publishing when Ctrl-C shut the context down fails with
-        # RCLError: that is the shutdown, not a fault. Anything else is re-raised.
-        if node is None or executor.context.ok():
+        # A callback that was publishing or taking a message when Ctrl-C shut the context
+        # down fails (RCLError, RuntimeError from take_message): that is the shutdown, not a
+        # fault. The signal handler may still be shutting the context down when the error
+        # arrives, so give it a moment before deciding. Anything else is re-raised.
+        if node is None:
+            raise
+        deadline = time.monotonic() + 0.5
+        while executor.context.ok() and time.monotonic() < deadline:
+            time.sleep(0.01)
+        if executor.context.ok():
             raise
     finally:
         # A second Ctrl-C while tearing down must not abort the shutdown half-way.
