@@ -22,8 +22,8 @@ def test_every_contract_name_is_documented():
 def test_every_node_parameter_is_documented():
     from tiltwing_control import attitude_node, dihedral_servo_node, mode_manager_node, wing_sync_node
     from tiltwing_hal import actuator_output_node, wing_angle_sensor_node
-    from tiltwing_sim.sim_node import NODE_PARAMS, physical_param_specs
-    specs = (NODE_PARAMS + physical_param_specs() + wing_sync_node.all_params()
+    from tiltwing_sim.sim_node import FAULT_PARAMS, NODE_PARAMS, physical_param_specs
+    specs = (NODE_PARAMS + FAULT_PARAMS + physical_param_specs() + wing_sync_node.all_params()
              + mode_manager_node.all_params() + dihedral_servo_node.all_params() + attitude_node.all_params()
              + wing_angle_sensor_node.PARAMS + actuator_output_node.PARAMS)
     missing = [s.name for s in specs if f'`{s.name}`' not in DOC]
