@@ -122,3 +122,14 @@ def test_inertia_default_is_the_documented_estimate():
     I, parts = body_inertia_estimate()
     assert np.allclose(SimParams().body.inertia_kgm2, I, rtol=0.01)
     assert parts['rest_mass_kg'] == pytest.approx(0.030 - 2 * 0.0055 - 2 * 0.00065)
+
+
+def test_free_body_momentum_converges_at_the_default_step():
+    """Across each pitch-stop impact the body gets the post-impact wrench for the rest of the
+    step and the added-mass impulse of the crank kick: at 1 ms the momentum after a 0.2 s
+    spin-up is within 2 % (P) and 4 % (L) of the 0.25 ms result (before: 6 % and 19 %)."""
+    from tiltwing_sim import study
+    rows = {dt: (P, L) for dt, P, L, _, _ in study.free_flight_convergence((1e-3, 2.5e-4))}
+    (P1, L1), (P4, L4) = rows[1e-3], rows[2.5e-4]
+    assert np.linalg.norm(P1 - P4) / np.linalg.norm(P4) < 0.02
+    assert np.linalg.norm(L1 - L4) / np.linalg.norm(L4) < 0.04

@@ -233,6 +233,8 @@ def build_parser() -> argparse.ArgumentParser:
     ap.add_argument('--convergence', action='store_true',
                     help='print the convergence study (dt halved, elements doubled) at --dt-s and --elements')
     ap.add_argument('--glide', action='store_true', help='print the glide table (tilt 25..50 deg, 6 m/s head wind)')
+    ap.add_argument('--free-convergence', action='store_true',
+                    help='print the free body\'s momentum after a 0.2 s zero-g spin-up against the step')
     return ap
 
 
@@ -247,6 +249,13 @@ def _print_convergence(a):
               f' {100 * d["force"]:8.3f}% {100 * d["torque"]:6.3f}%')
         print(f'  {"":40s} per component dt/2: dF/|F| x y z = '
               + ' '.join(f'{100 * v:+.3f}%' for v in h['force_xyz']))
+
+
+def _print_free_convergence():
+    print('free body, zero g, step to 0.85 from the parked wings: momentum after 0.2 s (odom), change against the finest step')
+    for dt, P, L, dP, dL in study.free_flight_convergence():
+        print(f'  dt {dt * 1e3:6.3f} ms  P [N s] {P[0]:+.5f} {P[1]:+.5f} {P[2]:+.5f}  L [mN m s] {1e3 * L[0]:+.4f} {1e3 * L[1]:+.4f}'
+              f' {1e3 * L[2]:+.4f}   dP {100 * dP:5.2f} %  dL {100 * dL:5.2f} %')
 
 
 def _print_glide(a):
@@ -280,6 +289,9 @@ def main(argv=None):
         return 0
     if a.glide:
         _print_glide(a)
+        return 0
+    if a.free_convergence:
+        _print_free_convergence()
         return 0
     need_terms = a.terms or a.cycle_plot
     r = study.run_rig(p, _cmd(a), math.radians(a.tilt_deg), _wind(a), settle_cycles=a.settle,

@@ -348,9 +348,13 @@ class Plant:
         if self._free:
             self._advance_body(dt)
         self._k += 1
+        imp = self._impact_frac
+        pre = (self._hot, self._geo, list(self._acc)) if (self._free and (imp[0] >= 0.0 or imp[1] >= 0.0)) else None
         self._eval_loads()
         sol = self._sol = [self._solve_wing(0), self._solve_wing(1)]
         self._sol_cmd = [c0, c1]
+        if pre is not None:
+            self._impact_impulse_to_body(pre, dt)
         pending = self._pending
         if pending[0] is not None or pending[1] is not None:
             for k in (0, 1):
@@ -676,6 +680,50 @@ class Plant:
             hy += HBy + oz * pBx
             hz += HBz - oy * pBx
         return (px, py, pz), (hx, hy, hz)
+
+    def _impact_impulse_to_body(self, pre, dt):
+        """Free body across a pitch-stop impact within the last step: the body step used the
+        pre-impact wrench for the whole step; give it the post-impact one for the rest of the
+        step after the impact instant, and the impulsive added-mass load of the crank kick
+        (second order per impact instead of first; study.py does the same for the rig)."""
+        hot0, geo0, acc0 = pre
+        dF = [0.0] * 6
+        for k in (0, 1):
+            tau = self._impact_frac[k]
+            if tau < 0.0:
+                continue
+            a = self._wing_body_wrench(k, self._hot[k], self._geo[k], self._acc[k][0])
+            b = self._wing_body_wrench(k, hot0[k], geo0[k], acc0[k][0])
+            r = (1.0 - tau) * dt
+            for i in range(6):
+                dF[i] += (a[i] - b[i]) * r
+            if self._impulse[k] is not None:
+                (F, M), sg = self._impulse[k], _SIDE[k]
+                Fb, Tb = _unit_to_body(F, sg), _unit_to_body(M, sg)
+                oc = _cross(self._o[k], Fb)
+                for i in range(3):
+                    dF[i] += Fb[i]
+                    dF[3 + i] += Tb[i] + oc[i]
+        dP, dL = _mv(self._R, dF[:3]), _mv(self._R, dF[3:])
+        M, I = self._mass, self._I
+        self._P = tuple(self._P[i] + dP[i] for i in range(3))
+        self._L = tuple(self._L[i] + dL[i] for i in range(3))
+        self._v = tuple(self._v[i] + dP[i] / M for i in range(3))
+        dLb = dF[3:]
+        self._w = tuple(self._w[i] + dLb[i] / I[i] for i in range(3))
+
+    def _wing_body_wrench(self, k, ld, g, a):
+        """One wing's aerodynamic force and torque about the CoM, base_link (as _body_wrench)."""
+        sg, sf, cf, cb, sb, st, ct = g[0], g[6], g[7], g[8], g[9], g[13], g[14]
+        Ft, Fn = ld[0] + ld[7] * a, ld[1] + ld[8] * a
+        Rt, Rn = ld[2] + ld[9] * a, ld[3] + ld[10] * a
+        Mle, Fr, Cr = ld[4] + ld[11] * a, ld[5] + ld[12] * a, ld[6] + ld[13] * a
+        x, y = Fr * cf - Ft * sf, -sg * (Fr * sf + Ft * cf)
+        fx, fy, fz = -sg * (cb * y - sb * Fn), sg * x, sb * y + cb * Fn
+        v0, v1, v2 = -sg * Mle, sg * (Rn + ct * Cr), -sg * (Rt + st * Cr)
+        x, y = v0 * cf - v1 * sf, -sg * (v0 * sf + v1 * cf)
+        _, oy, oz = self._o[k]
+        return (fx, fy, fz, -sg * (cb * y - sb * v2) + oy * fz - oz * fy, sg * x + oz * fx, sb * y + cb * v2 - oy * fx)
 
     def _body_wrench(self):
         """Aerodynamic force and torque about the CoM on the body, base_link (inlined _section_to_S)."""

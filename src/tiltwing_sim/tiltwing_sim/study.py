@@ -355,6 +355,20 @@ def convergence_study(dt_s: float = None, n_elements: int = None, cases=CONVERGE
     return rows
 
 
+def free_flight_convergence(dts_s=(2e-3, 1e-3, 5e-4, 2.5e-4, 1.25e-4), throttle: float = 0.85, duration_s: float = 0.2):
+    """Free body, zero g, step spin-up from the parked wings: linear and angular momentum (odom)
+    after ``duration_s`` for each step, and their change against the finest step (relative)."""
+    out = {}
+    for dt in dts_s:
+        plant = Plant(SimParams.from_flat({'plant_mode': 'free', 'gravity': False, 'dt_s': dt}))
+        plant.run(int(round(duration_s / dt)), (throttle, throttle), (0.0, 0.0))
+        o = plant.output(detail=False)
+        out[dt] = (o.linear_momentum_world_ns.copy(), o.angular_momentum_world_nms.copy())
+    P0, L0 = out[min(dts_s)]
+    return [(dt, P, L, float(np.linalg.norm(P - P0) / np.linalg.norm(P0)), float(np.linalg.norm(L - L0) / np.linalg.norm(L0)))
+            for dt, (P, L) in out.items()]
+
+
 def glide_sweep(params: SimParams = None, tilts_deg=(25, 30, 35, 40, 45, 50), airspeed_mps: float = 6.0):
     """Paper Table glidetest: tilt 25..50 deg in a 6 m/s head wind, wing held at zero dihedral."""
     return [glide_point(params, math.radians(b), airspeed_mps) for b in tilts_deg]
