@@ -21,13 +21,21 @@
     filter.notch_harmonics: 3                              # 'notch': notches at f, 2f, ... n f
     filter.lowpass_hz: 0.0                                 # extra first-order low-pass after the notches, Hz (0: off)
     filter.derivative_tau_s: 0.0                           # low-pass of the rate derivative (D term), s (0: none)
-    attitude.kp_per_s: [5.0, 5.0, 3.0]                     # attitude loop gain [roll, pitch, yaw]: rate setpoint per rad of error, 1/s
-    attitude.max_rate_rad_s: [5.0, 5.0, 3.0]               # rate setpoint limit [roll, pitch, yaw], rad/s
-    rate.kp_per_s: [14.0, 14.0, 8.0]                       # rate loop P [roll, pitch, yaw]: angular acceleration per rad/s of error, 1/s
-    rate.ki_per_s2: [10.0, 10.0, 4.0]                      # rate loop I [roll, pitch, yaw], 1/s^2
+    filter.raw_weight: [1.0, 0.0, 0.0]                     # roll on the raw IMU sample (little intra-cycle roll), pitch/yaw on the cycle average
+    # Gains from the free-flight identification (bench/identify_free_flight.py, docs/flight_control.md
+    # "Hover design"): with the mixer's hover slopes they give antisymmetric tilt = 0.3 rad per rad
+    # of roll + 0.01 s x roll rate, symmetric tilt = -(0.2 pitch + 0.02 s x pitch rate), split-cycle
+    # differential = 0.02 per rad of yaw + 0.004 s x yaw rate.
+    attitude.kp_per_s: [30.0, 10.0, 5.0]                   # attitude loop gain [roll, pitch, yaw]: rate setpoint per rad of error, 1/s
+    attitude.max_rate_rad_s: [50.0, 20.0, 5.0]             # rate setpoint limit [roll, pitch, yaw], rad/s
+    rate.kp_per_s: [9.0, 6.9, 14.0]                        # rate loop P [roll, pitch, yaw]: angular acceleration per rad/s of error, 1/s
+    rate.ki_per_s2: [9.0, 0.0, 0.0]                        # rate loop I [roll, pitch, yaw], 1/s^2
     rate.kd: [0.0, 0.0, 0.0]                               # rate loop D on the measured angular acceleration [roll, pitch, yaw], -
-    rate.torque_limit_nm: [0.008, 0.008, 0.01]             # moment demand limit [roll, pitch, yaw], N m
-    rate.integral_limit_nm: [0.003, 0.004, 0.004]          # limit of the integral part [roll, pitch, yaw], N m
+    rate.torque_limit_nm: [0.01, 0.004, 0.01]              # moment demand limit [roll, pitch, yaw], N m
+    rate.integral_limit_nm: [0.003, 0.002, 0.004]          # limit of the integral part [roll, pitch, yaw], N m
+    # roll loop -> the mixer's yaw channel (antisymmetric tilt rolls the free body fast), yaw loop ->
+    # its roll channel with a minus (the split-cycle differential yaws it through the roll loop)
+    rate.output_matrix: [0.0, 0.0, -1.0, 0.0, 1.0, 0.0, 1.0, 0.0, 0.0]
     altitude.kp_per_s: 1.5                                 # climb-rate setpoint per m of altitude error, 1/s
     altitude.velocity_kp_per_s: 4.0                        # vertical acceleration per m/s of climb-rate error, 1/s
     altitude.velocity_ki_per_s2: 2.0                       # integral of the climb-rate error (learns the thrust trim), 1/s^2
@@ -39,7 +47,7 @@
     altitude.thrust_max_n: 0.5                             # highest collective thrust demand, N
     altitude.max_tilt_compensation_rad: 0.7853981633974483 # 45 deg; thrust is divided by cos(tilt) up to this tilt, rad
     horizontal.kp_per_s: 0.8                               # velocity setpoint per m of position error, 1/s
-    horizontal.velocity_kp_per_s: 3.0                      # horizontal acceleration per m/s of velocity error, 1/s
+    horizontal.velocity_kp_per_s: 5.0                      # horizontal acceleration per m/s of velocity error, 1/s
     horizontal.velocity_ki_per_s2: 0.5                     # integral of the velocity error, 1/s^2
     horizontal.max_speed_mps: 1.0                          # horizontal speed setpoint limit, m/s
     horizontal.max_accel_mps2: 2.0                         # horizontal acceleration demand limit, m/s^2

@@ -406,6 +406,87 @@ def test_filter_window_follows_the_pll_frequency():
     assert c.update(0.7).window_s == pytest.approx(1.0 / 30.0)        # clamped
 
 
+# ----------------------------------------------------------------------------- per-axis raw share, output routing
+def _swinging_then_rolled(c, t_roll, t_end, roll=D(6), f=10.0):
+    """IMU at 250 Hz: a +-20 deg pitch swing at f (the flapping), a roll step at t_roll."""
+    outs = []
+    c.set_flapping_frequency(0.0, f, True)
+    t = 0.0
+    while t < t_end - 1e-9:
+        t = round(t + 0.004, 6)
+        r = roll if t >= t_roll else 0.0
+        pitch = D(20) * math.sin(2 * math.pi * f * t)
+        c.add_imu(t, quat_from_euler(r, pitch, 0.0), (0.0, D(20) * 2 * math.pi * f * math.cos(2 * math.pi * f * t), 0.0))
+        c.add_odometry(t, (0, 0, 1), (0, 0, 0))
+        if abs(t * 100 - round(t * 100)) < 1e-6:
+            outs.append((t, c.update(t)))
+    return outs
+
+
+def test_raw_share_takes_roll_without_the_averaging_delay_and_keeps_the_pitch_average():
+    """filter.raw_weight (1, 0, 0): the roll loop sees a roll step at once (no half-period
+    delay), while the pitch loop still acts on the cycle average of the swing (no ripple)."""
+    base = FlightControlConfig().replace(**{'modes.spin_up_hold_s': 0.0})
+    fast = base.replace(**{'filter.raw_weight': (1.0, 0.0, 0.0)})
+    res = {}
+    for name, cfg in (('avg', base), ('raw', fast)):
+        c = FlightController(cfg)
+        c.set_flight_mode(0.0, HOVER, HOVER)
+        res[name] = _swinging_then_rolled(c, 0.5, 0.7)
+    # 20 ms after the step: the raw path has the whole 6 deg of error, the average ~1/5 of it
+    err = {k: next(o for t, o in v if t >= 0.52).attitude_error_rad[0] for k, v in res.items()}
+    assert err['raw'] == pytest.approx(D(6), rel=0.05)
+    assert err['avg'] < 0.4 * D(6)
+    # the pitch moment stays free of the +-20 deg swing in both (cycle average on pitch)
+    for k, v in res.items():
+        pitch_m = [o.wrench[2] for t, o in v if 0.3 <= t < 0.5]
+        assert max(abs(m) for m in pitch_m) < 0.1 * base.rate.torque_limit_nm[1], k
+
+
+def test_output_matrix_routes_each_loop_to_its_wrench_axes():
+    """rate.output_matrix: roll loop -> yaw channel (+1), yaw loop -> roll channel (-1); a roll
+    error then only appears on the published yaw moment, with the matrix's sign."""
+    m = (0.0, 0.0, -1.0, 0.0, 1.0, 0.0, 1.0, 0.0, 0.0)
+    plain, routed = raw_config(), raw_config(**{'rate.output_matrix': m})
+    for rpy, loop in (((D(5), 0, 0), 0), ((0, 0, D(5)), 2)):
+        outs = []
+        for cfg in (plain, routed):
+            c = hovering(cfg)
+            c.set_attitude_setpoint(0.0, quat_from_euler(0, 0, 0))
+            c.update(0.0)
+            outs.append(np.array(step(c, DT, rpy=rpy).wrench[1:]))
+        want = np.array(m).reshape(3, 3) @ outs[0]
+        assert np.allclose(outs[1], want, atol=1e-12)
+        assert abs(outs[0][loop]) > 0          # the plain loop acts on its own axis
+        assert outs[1][loop] == pytest.approx(0.0, abs=1e-12)
+    with pytest.raises(ValueError, match=r'rate\.output_matrix is singular'):
+        raw_config(**{'rate.output_matrix': (1, 0, 0, 0, 1, 0, 0, 0, 0)})
+    with pytest.raises(ValueError, match=r'rate\.output_matrix must have exactly 9 elements'):
+        raw_config(**{'rate.output_matrix': (1, 0, 0)})
+
+
+def test_output_matrix_maps_the_mixers_saturation_back_to_the_loop():
+    """The mixer reports the yaw channel unallocated: with roll routed to that channel it is
+    the roll integral that stops (and the yaw integral keeps integrating)."""
+    m = (0.0, 0.0, -1.0, 0.0, 1.0, 0.0, 1.0, 0.0, 0.0)
+    cfg = raw_config(**{'rate.output_matrix': m, 'rate.ki_per_s2': (50.0, 50.0, 50.0)})
+    c = hovering(cfg)
+    c.set_attitude_setpoint(0.0, quat_from_euler(0, 0, 0))
+    c.update(0.0)
+    for k in range(1, 30):
+        c.set_unallocated(k * DT, (0.0, 0.0, 0.0, 0.005))       # + yaw channel not allocated
+        step(c, k * DT, rate=(-0.5, 0.0, -0.5))                 # both loops push +: roll -> +yaw channel
+    assert c._axes[0].integral == 0.0
+    assert c._axes[2].integral > 0.0
+
+
+def test_glide_ignores_the_output_matrix():
+    m = (0.0, 0.0, -1.0, 0.0, 1.0, 0.0, 1.0, 0.0, 0.0)
+    c = hovering(raw_config(**{'rate.output_matrix': m}), mode=GLIDE, rpy=(D(5), 0, 0))
+    out = c.update(0.0)
+    assert out.wrench[1] < 0.0 and out.wrench[3] == 0.0
+
+
 # ----------------------------------------------------------------------------- validation
 @pytest.mark.parametrize('name,value,match', [
     ('rate.kp_per_s', (1.0, -2.0, 1.0), r'rate\.kp_per_s\[pitch\] = -2 outside the allowed range \[0, 1000\]'),

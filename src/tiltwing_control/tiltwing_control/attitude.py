@@ -501,6 +501,11 @@ class FilterConfig:
 
     ``lowpass_hz`` > 0 adds a first-order low-pass after the notches (harmonics above the
     last notch). The frequency is clamped to [min_frequency_hz, max_frequency_hz].
+
+    ``raw_weight`` [roll, pitch, yaw]: per axis, the share of the latest unfiltered IMU sample
+    in the attitude error and the body rate the loops act on (0: the filter's output only, 1:
+    the raw sample). The in-phase wings swing the body in pitch within each stroke but hardly
+    in roll, so roll can skip the filter's half-period delay while pitch keeps it.
     """
 
     kind: str = 'cycle_average'
@@ -512,8 +517,10 @@ class FilterConfig:
     notch_harmonics: int = 3
     lowpass_hz: float = 0.0
     derivative_tau_s: float = 0.0
+    raw_weight: Tuple[float, float, float] = (0.0, 0.0, 0.0)
 
     def __post_init__(self):
+        object.__setattr__(self, 'raw_weight', _vec3('filter.raw_weight', self.raw_weight, 0.0, 1.0))
         check_choice('filter.kind', self.kind, ('cycle_average', 'notch', 'none'))
         check_range('filter.min_frequency_hz', self.min_frequency_hz, 0.5, 100.0)
         check_range('filter.max_frequency_hz', self.max_frequency_hz, self.min_frequency_hz, 200.0)
@@ -558,6 +565,13 @@ class RateLoopConfig:
     ``kp_per_s`` (rad/s^2 per rad/s), ``ki_per_s2`` (rad/s^2 per rad), ``kd`` (rad/s^2 per
     rad/s^2 of measured angular acceleration); the torque is ``I * alpha``, limited to
     ``torque_limit_nm``; the integral part alone to ``integral_limit_nm``.
+
+    ``output_matrix`` (3x3, row-major): the published moment demand is ``M @ torque``, i.e.
+    column j says which wrench axes (the mixer's roll, pitch, yaw) carry loop j's moment.
+    Identity: each loop on its own axis. It exists because the mixer's rig model and the free
+    body disagree: in free flight the antisymmetric tilt (the mixer's yaw channel) rolls the
+    body fast and the split-cycle differential (its roll channel) rolls it slowly, so the roll
+    loop is routed to the yaw channel (bench/identify_free_flight.py, docs/flight_control.md).
     """
 
     kp_per_s: Tuple[float, float, float] = (14.0, 14.0, 8.0)
@@ -565,8 +579,13 @@ class RateLoopConfig:
     kd: Tuple[float, float, float] = (0.0, 0.0, 0.0)
     torque_limit_nm: Tuple[float, float, float] = (0.008, 0.008, 0.01)
     integral_limit_nm: Tuple[float, float, float] = (0.003, 0.004, 0.004)
+    output_matrix: Tuple[float, ...] = (1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0)
 
     def __post_init__(self):
+        m = check_vector('rate.output_matrix', self.output_matrix, 9, -10.0, 10.0)
+        if abs(np.linalg.det(m.reshape(3, 3))) < 1e-6:
+            raise ValueError('rate.output_matrix is singular (|det| < 1e-6): every loop needs its own direction')
+        object.__setattr__(self, 'output_matrix', tuple(float(x) for x in m))
         for name, lo, hi in (('kp_per_s', 0.0, 1000.0), ('ki_per_s2', 0.0, 1e4), ('kd', 0.0, 10.0),
                              ('torque_limit_nm', 0.0, 1.0), ('integral_limit_nm', 0.0, 1.0)):
             object.__setattr__(self, name, _vec3(f'rate.{name}', getattr(self, name), lo, hi))
@@ -750,6 +769,7 @@ class FlightController:
         self._unalloc_t: Optional[float] = None
         self._t: Optional[float] = None
         self._imu_t: Optional[float] = None
+        self._imu_raw = None     # latest IMU sample as measured (filter.raw_weight)
         self._odom_t: Optional[float] = None
         self._reset_setpoints()
         self._alt_int = 0.0
@@ -787,6 +807,7 @@ class FlightController:
         self._reset_setpoints()
         self._t = None
         self._imu_t = self._odom_t = None
+        self._imu_raw = None
         self._was_active = False
 
     def reset_integrators(self) -> None:
@@ -805,6 +826,7 @@ class FlightController:
                              '(not a unit quaternion)')
         self._att.add(t, q)
         self._rate.add(t, w)
+        self._imu_raw = (quat_normalise(q), w.copy())
         self._imu_t = t
 
     def add_odometry(self, t_s: float, position_m: Sequence[float], velocity_world_mps: Sequence[float]) -> None:
@@ -950,8 +972,12 @@ class FlightController:
             self._activate(t, q, p)
         self._was_active = True
 
-        # Anti-windup information from the mixer (fresh only).
+        # Anti-windup information from the mixer (fresh only), mapped back to the loops' axes
+        # (the transpose inverts a signed permutation, the intended use of the output matrix).
         unalloc = self._unalloc if (self._unalloc_t is not None and t - self._unalloc_t <= 0.5) else np.zeros(4)
+        out_m = np.array(c.rate.output_matrix).reshape(3, 3)
+        if not glide:
+            unalloc = np.concatenate([unalloc[:1], out_m.T @ unalloc[1:]])
         thr = c.modes.unallocated_threshold
         limits = np.array(c.rate.torque_limit_nm)
 
@@ -1002,6 +1028,11 @@ class FlightController:
 
         # ---------------------------------------------------------- attitude loop
         err = attitude_error(q, q_sp)
+        raw_w = np.array(c.filter.raw_weight)
+        w_loop = w
+        if self._imu_raw is not None and np.any(raw_w > 0.0):
+            err = (1.0 - raw_w) * err + raw_w * attitude_error(self._imu_raw[0], q_sp)
+            w_loop = (1.0 - raw_w) * w + raw_w * self._imu_raw[1]
         kp_att = np.array(c.attitude.kp_per_s)
         rmax = np.array(c.attitude.max_rate_rad_s)
         rate_sp = np.clip(-kp_att * err, -rmax, rmax)
@@ -1016,7 +1047,7 @@ class FlightController:
             if abs(unalloc[i + 1]) > thr * limits[i]:
                 blocked = 1 if unalloc[i + 1] > 0 else -1
             torque[i], s = self._axes[i].update(
-                dt, rate_sp[i], w[i], c.rate.kp_per_s[i], c.rate.ki_per_s2[i], c.rate.kd[i], inertia[i],
+                dt, rate_sp[i], w_loop[i], c.rate.kp_per_s[i], c.rate.ki_per_s2[i], c.rate.kd[i], inertia[i],
                 c.rate.torque_limit_nm[i], c.rate.integral_limit_nm[i], integrate or glide, blocked,
                 c.filter.derivative_tau_s)
             if s:
@@ -1029,6 +1060,8 @@ class FlightController:
             # docs/flight_control.md); the attitude barely moves while the wings spin up from a
             # stroke reversal.
             torque[:] = 0.0
+        if not glide:
+            torque = out_m @ torque      # the flapping mixers' channels (identified in hover)
         state = 'glide' if glide else ('flying' if steady else 'spin_up')
         return self._output(t, True, (float(thrust), *map(float, torque)), q, w, p, v, q_sp, rate_sp, err, hmode,
                             win, tuple(sat), state)
@@ -1175,6 +1208,8 @@ _DESC = {
     'filter.notch_harmonics': ("'notch': notches at f, 2f, ... n f", 1, 10),
     'filter.lowpass_hz': ("extra first-order low-pass after the notches, Hz (0: off)", 0.0, 1000.0),
     'filter.derivative_tau_s': ('low-pass of the rate derivative (D term), s (0: none)', 0.0, 1.0),
+    'filter.raw_weight': ('share of the unfiltered IMU sample in the attitude error and rate [roll, pitch, yaw] '
+                          '(0: filtered, 1: raw)', 0.0, 1.0),
     'attitude.kp_per_s': ('attitude loop gain [roll, pitch, yaw]: rate setpoint per rad of error, 1/s', 0.0, 100.0),
     'attitude.max_rate_rad_s': ('rate setpoint limit [roll, pitch, yaw], rad/s', 0.0, 50.0),
     'rate.kp_per_s': ('rate loop P [roll, pitch, yaw]: angular acceleration per rad/s of error, 1/s', 0.0, 1000.0),
@@ -1182,6 +1217,8 @@ _DESC = {
     'rate.kd': ('rate loop D on the measured angular acceleration [roll, pitch, yaw], -', 0.0, 10.0),
     'rate.torque_limit_nm': ('moment demand limit [roll, pitch, yaw], N m', 0.0, 1.0),
     'rate.integral_limit_nm': ('limit of the integral part [roll, pitch, yaw], N m', 0.0, 1.0),
+    'rate.output_matrix': ('3x3 row-major: published moment [roll, pitch, yaw] = M @ loop moments '
+                           '(column j: the wrench axes that carry loop j)', -10.0, 10.0),
     'altitude.kp_per_s': ('climb-rate setpoint per m of altitude error, 1/s', 0.0, 100.0),
     'altitude.velocity_kp_per_s': ('vertical acceleration per m/s of climb-rate error, 1/s', 0.0, 100.0),
     'altitude.velocity_ki_per_s2': ('integral of the climb-rate error (learns the thrust trim), 1/s^2', 0.0, 100.0),
