@@ -7,16 +7,18 @@ Pure Python (no ROS): tiltwing_sim's Plant in 'free' mode, the mode manager's mi
 machine, the wing_sync PLL and the flight controller at the graph's rates
 (test/flight/hover_harness.py). Prints
 
-1. the acceptance flight (issue 5): take-off from rest in mid-air, then hover; max cycle-
-   averaged attitude and altitude errors over ``--hover-s`` seconds after take-off (or up to
-   the moment the cycle-averaged tilt passes 60 deg and the run is stopped);
+1. the acceptance flight (issue 5): take-off from the plant's launch cradle 1 m up, then
+   hover (seeds ``--seeds``, and one start tilted in the cradle); max cycle-averaged attitude
+   and altitude errors over ``--hover-s`` seconds after take-off (or up to the moment the
+   cycle-averaged tilt passes 60 deg and the run is stopped);
 2. the measured figures of the plant and the actuation behind the result (docs/flight_control.md,
    "Why hover fails"): trim, thrust-to-weight, intra-cycle swing, the sideslip ("keel")
    moment derivatives and the divergence they imply, the open-loop roll divergence, the roll
    effectiveness of differential throttle and its reversal, the PLL's cancellation of it, the
    start-up kick, the mixer's IDLE->HOVER blend and the ground model.
 
-Deterministic (seeded). About a minute on this 2-core machine (--quick: the flight only).
+Deterministic (seeded). About 90 s of wall time per 30 s flight on this 2-core machine
+(--quick: the level flights only). The identification behind the design: bench/identify_free_flight.py.
 """
 import argparse
 import json
@@ -30,10 +32,10 @@ sys.path.insert(0, os.path.join(ROOT, 'test'))
 
 import numpy as np  # noqa: E402
 
-from flight.hover_harness import (DIVERGED_DEG, INITIAL_RPY_RAD, SETTLE_S, fitted_unit_model,  # noqa: E402
+from flight.hover_harness import (DIVERGED_DEG, SETTLE_S, fitted_unit_model,  # noqa: E402
                                   fly_hover)
 from tiltwing_control.attitude import (AttitudeAverage, CycleAverage, quat_from_euler,  # noqa: E402
-                                       quat_to_euler)
+                                       quat_to_euler, quat_to_matrix)
 from tiltwing_control.mixers import HOVER, IDLE, Geometry, Mixer, MixerConfig, body_wrench  # noqa: E402
 from tiltwing_control.pll import PhaseEstimator, SyncConfig, WingSynchroniser  # noqa: E402
 from tiltwing_sim.params import SimParams  # noqa: E402
@@ -78,9 +80,15 @@ def averaged_run(p, seconds, cmd, every_s=0.1, tilt=(0.0, 0.0), on_step=None):
 
 
 # ----------------------------------------------------------------------------- 1. the flight
-def acceptance_flight(hover_s, initial_rpy_rad):
+#: graph timing of the flights: 'event' = today's graph (mode_manager mixes each wrench on
+#: arrival, wing_sync commands on every wing sample); 'tick' = the graph before that (mixing on
+#: the 100 Hz tick, one tick of latency; wing_sync at 250 Hz), for which the gains were tuned
+TIMING = {'event': {}, 'tick': {'mix_on_arrival': False, 'sync_rate_hz': 250.0}}
+
+
+def acceptance_flight(hover_s, initial_rpy_rad, seed=1, timing='event'):
     t0 = time.perf_counter()
-    sim, rep = fly_hover(hover_s, seed=1, initial_rpy_rad=initial_rpy_rad)
+    sim, rep = fly_hover(hover_s, seed=seed, initial_rpy_rad=initial_rpy_rad, **TIMING[timing])
     wall = time.perf_counter() - t0
     a = sim.log.arrays()
     e = np.degrees(np.array([quat_to_euler(q) for q in a['q_true_avg']]))
@@ -89,8 +97,13 @@ def acceptance_flight(hover_s, initial_rpy_rad):
         i = np.flatnonzero(np.abs(e[:, col]) > th)
         return round(float(a['t'][i[0]]), 3) if i.size else None
     late = a['t'] > 0.3
+    win = (a['t'] >= rep.window_s[0]) & (a['t'] <= rep.window_s[1])
+    tilt = np.degrees(np.array([math.acos(min(1.0, abs(float(quat_to_matrix(q)[2, 2])))) for q in a['q_true_avg'][win]])) \
+        if np.any(win) and rep.window_s[1] > rep.window_s[0] else np.array([np.nan])
     return {
+        'seed': seed, 'graph timing': timing,
         'initial roll, pitch, deg': tuple(round(math.degrees(x), 1) for x in initial_rpy_rad[:2]),
+        'cradle released at s': sim.plant.cradle_release_s,
         'simulated s (stopped at divergence)': round(sim.t, 3), 'wall s': round(wall, 1),
         'take-off s (HOVER reported)': rep.takeoff_s,
         'hover completed without divergence': rep.completed,
@@ -99,7 +112,12 @@ def acceptance_flight(hover_s, initial_rpy_rad):
         f'cycle-averaged tilt > {DIVERGED_DEG:.0f} deg at s': None if rep.completed else round(sim.t, 3),
         'evaluated window s': rep.window_s if rep.window_s[1] > rep.window_s[0] else 'none (diverged before it)',
         'max attitude error in the window, deg': rep.max_attitude_error_deg if rep.window_s[1] > rep.window_s[0] else None,
+        'max tilt error in the window, deg': rep.max_tilt_error_deg if rep.window_s[1] > rep.window_s[0] else None,
+        'max yaw error in the window, deg': rep.max_yaw_error_deg if rep.window_s[1] > rep.window_s[0] else None,
+        'tilt (cycle-averaged) in the window, median / 90th percentile, deg':
+            (round(float(np.median(tilt)), 1), round(float(np.percentile(tilt, 90)), 1)),
         'max altitude error in the window, m': rep.max_altitude_error_m if rep.window_s[1] > rep.window_s[0] else None,
+        'PLL locked fraction of the window': rep.locked_fraction,
         'intra-cycle pitch swing p-p (median), deg': round(float(np.degrees(np.median(a['pitch_swing'][late]))), 1)
         if np.any(late) else None,
         'mean motor command after 0.3 s': round(float(a['motor'][late].mean()), 3) if np.any(late) else None,
@@ -254,12 +272,26 @@ def main(argv=None):
     ap.add_argument('--hover-s', type=float, default=30.0, help='hover duration after take-off (+2 s settling)')
     ap.add_argument('--quick', action='store_true', help='the flight only')
     ap.add_argument('--json', help='also write the figures to this file')
+    ap.add_argument('--seeds', default='1,2,3', help='comma-separated sensor-noise seeds of the level flights')
+    ap.add_argument('--timing', choices=sorted(TIMING), default='event',
+                    help="graph timing of the flights: 'event' (today's event-driven mixing and sync) or "
+                         "'tick' (mixing on the 100 Hz tick, sync at 250 Hz: the timing the gains were tuned on)")
     a = ap.parse_args(argv)
+    try:
+        seeds = [int(x) for x in a.seeds.split(',') if x.strip()]
+    except ValueError:
+        ap.error(f'--seeds = {a.seeds!r}: comma-separated integers expected')
+    if not seeds or not 0.5 <= a.hover_s <= 600.0:
+        ap.error('--seeds must name at least one seed and --hover-s be in [0.5, 600]')
     report = {}
     print(f'== 1. acceptance flight: {a.hover_s:g} s of hover after take-off (+{SETTLE_S:g} s settling), '
           'tolerances +-5 deg, +-5 cm')
-    for name, rpy in (('small initial tilt', INITIAL_RPY_RAD), ('level start', (0.0, 0.0, 0.0))):
-        report[f'flight, {name}'] = acceptance_flight(a.hover_s, rpy)
+    print('   (take-off from the launch cradle 1 m up; wing_sync split-cycle at 90 deg; config/control_attitude.yaml)')
+    flights = [(f'level, seed {s}', (0.0, 0.0, 0.0), s) for s in seeds]
+    if not a.quick:
+        flights.append(('(2, -2) deg in the cradle, seed 1', (math.radians(2.0), math.radians(-2.0), 0.0), 1))
+    for name, rpy, seed in flights:
+        report[f'flight, {name}'] = acceptance_flight(a.hover_s, rpy, seed, a.timing)
         print(f'   -- {name}')
         for k, v in report[f'flight, {name}'].items():
             print(f'   {k:<50} {v}')

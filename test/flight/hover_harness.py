@@ -4,12 +4,15 @@ The same pieces as the ROS graph, at the graph's rates, without DDS:
 
 * the plant (``plant_mode: free``) stepped at its own dt;
 * ``wings/joint_states`` at 500 Hz -> two ``PhaseEstimator`` (wing_sync), the synchroniser
-  trimming the motor demand at 250 Hz (wing_sync's control rate) -> motor command;
+  trimming the motor demand on every sample (wing_sync is event-driven) -> motor command;
 * ``imu/data`` at 250 Hz and ``sim/odom`` at 100 Hz -> the flight controller's filters;
   ``wing_sync/status`` at 50 Hz -> its averaging window;
-* the flight controller at 100 Hz -> wrench demand, handed to the mode manager's mode machine
-  and mixer on its next 100 Hz tick (one tick of transport latency, as between two nodes)
-  -> tilt command and motor demand; the unallocated wrench goes back to the controller.
+* the flight controller at its ``control_rate_hz`` -> wrench demand, mixed by the mode
+  manager on arrival (event-driven, docs/control.md) with the mode machine as of its last
+  100 Hz tick -> tilt command and motor demand; the unallocated wrench goes back to the
+  controller with the next demand. ``mix_on_arrival=False`` and ``sync_rate_hz=250`` instead
+  model the graph before it became event-driven (mixing on the mode manager's 100 Hz tick,
+  one tick of latency; wing_sync on its 250 Hz timer).
 
 Deterministic: the plant's sensor noise is seeded and nothing else is random.
 """
@@ -101,7 +104,8 @@ class HoverSim:
                  plant_overrides: Optional[dict] = None, initial_rpy_rad=(0.0, 0.0, 0.0),
                  initial_position_m=(0.0, 0.0, 1.0), seed: int = 1, dt_s: float = 5e-4,
                  crank_rad=(math.pi / 2, math.pi / 2), log_every: int = 1, noise: bool = True,
-                 sync_on: bool = True):
+                 sync_on: bool = True, control_rate_hz: float = CONTROL_RATE_HZ, mix_on_arrival: bool = True,
+                 sync_rate_hz: float = JOINT_RATE_HZ):
         flat = {'plant_mode': 'free', 'dt_s': dt_s, 'seed': seed, **(NOISE if noise else {}), **(plant_overrides or {})}
         self.plant = Plant(SimParams.from_flat(flat))
         self.plant.reset(position_m=tuple(initial_position_m),
@@ -124,14 +128,16 @@ class HoverSim:
         self.out = None
         self.feedback = False
         self.mixer_failures = 0
+        self._alloc = None
         self.log = FlightLog()
         self.log_every = max(1, int(log_every))
         self._k = 0
         self._ticks = 0
+        self.mix_on_arrival = mix_on_arrival
         self._every = {name: max(1, round(1.0 / (rate * self.dt))) for name, rate in
-                       (('joint', JOINT_RATE_HZ), ('sync', SYNC_RATE_HZ), ('imu', IMU_RATE_HZ),
-                        ('odom', ODOM_RATE_HZ), ('status', STATUS_RATE_HZ), ('control', CONTROL_RATE_HZ),
-                        ('truth', TRUTH_RATE_HZ))}
+                       (('joint', JOINT_RATE_HZ), ('sync', sync_rate_hz),
+                        ('imu', IMU_RATE_HZ), ('odom', ODOM_RATE_HZ), ('status', STATUS_RATE_HZ),
+                        ('modes', CONTROL_RATE_HZ), ('control', control_rate_hz), ('truth', TRUTH_RATE_HZ))}
         # ground truth for the evaluation: one-period means of the true attitude and position
         # (period from the true crank angles), independent of the controller's own filters
         self.truth_att = AttitudeAverage(0.1, 0.5)
@@ -211,35 +217,49 @@ class HoverSim:
         if k % ev['status'] == 0:
             el, er = self.est[0].estimate(t), self.est[1].estimate(t)
             self.ctrl.set_flapping_frequency(t, 0.5 * (el.frequency_hz + er.frequency_hz), el.valid and er.valid)
+        if k % ev['modes'] == 0:
+            self._mode_tick(t)
         if k % ev['control'] == 0:
             self._control(t, out())
 
-    def _control(self, t, o):
-        self._ticks += 1
-        # mode manager tick: requests, mode machine, mixer on the last received wrench
+    def _mode_tick(self, t):
+        # mode manager timer: requests, mode machine (and, without mix_on_arrival, the mixer)
         inputs = ModeInputs(feedback_ok=self.feedback, pll_locked=self.sync.locked and self.sync_enabled,
                             wings_stopped=False)
         for m in self._pending_requests:
             self.modes.request(m, t, inputs)
         self._pending_requests.clear()
-        st = self.modes.update(t, inputs)
-        self.state = st
+        self.state = self.modes.update(t, inputs)
+        self.ctrl.set_flight_mode(t, self.state.mode, self.state.target_mode)   # transient-local topic
+        if not self.mix_on_arrival:
+            self._mix(t)
+
+    def _mix(self, t):
+        st = self.state
         try:
             alloc = self.mixer.allocate(self.wrench, t, st.mix_from, st.mix_to, st.sigma)
         except ValueError:             # as mode_manager: refuse, reset the mixer, keep the commands
             self.mixer.reset()
             self.mixer_failures += 1
-            return
+            return None
         self.tilt_cmd = list(alloc.tilt_rad)
         self.demand = list(alloc.motor) if st.motor_owner == 'mixer' else [0.0, 0.0]
         self.sync_enabled = st.sync_enabled
         self.ctrl.set_unallocated(t, alloc.unallocated)
-        # flight_mode as the controller sees it (transient-local topic)
-        self.ctrl.set_flight_mode(t, st.mode, st.target_mode)
-        # flight controller tick: publishes the wrench the mixer uses on its next tick
+        self._alloc = alloc
+        return alloc
+
+    def _control(self, t, o):
+        self._ticks += 1
+        st = self.state
         out = self.ctrl.update(t)
         self.out = out
         self.wrench = list(out.wrench)
+        if self.mix_on_arrival:
+            self._mix(t)
+        alloc = self._alloc
+        if alloc is None:
+            return
         if self._ticks % self.log_every == 0:
             L = self.log
             L.t.append(t)
@@ -307,29 +327,42 @@ def evaluate_hover(sim: HoverSim, t0: float, t1: float, completed: bool = True, 
 
 
 # ----------------------------------------------------------------------------- the scenario
-#: The standard take-off (docs/flight_control.md): released at rest in mid-air 1 m up, small
-#: initial tilt, wings parked at the front stroke reversal; the mode manager's spin-up shortened
-#: to 0.2 s (a mid-air start cannot afford the 1 s default: the robot falls while the wings
-#: spin up), everything else from config/control.yaml and config/control_attitude.yaml.
-INITIAL_RPY_RAD = (math.radians(2.0), math.radians(-2.0), 0.0)
-SPIN_UP_S = 0.2
+#: The standard take-off (docs/flight_control.md): the plant's launch cradle 1 m up
+#: (``body.launch_cradle``: the body is held level and at rest while the wings spin up from the
+#: front stroke reversal, and let go at a stroke reversal once a whole cycle's mean lift
+#: exceeds the weight), the mode manager's spin-up 0.5 s, the synchroniser with the
+#: split-cycle roll actuation at its free-flight phase (HOVER_SYNC; config/control.yaml
+#: needs the same sync.* values), everything else from config/control_attitude.yaml.
+INITIAL_RPY_RAD = (0.0, 0.0, 0.0)
+SPIN_UP_S = 0.5
+CRADLE = {'body.ground_enabled': True, 'body.launch_cradle': True}
+#: wing_sync as the identified hover design needs it (bench/identify_free_flight.py): the mixer's
+#: roll channel becomes a phase-locked 2f modulation at 90 deg (free-flight phase; the rig's is 210)
+HOVER_SYNC = SyncConfig(roll_actuation='split_cycle', split_cycle_gain=10.0,
+                        split_cycle_phase_rad=math.radians(90.0))
 DIVERGED_DEG = 60.0
 SETTLE_S = 2.0
 
 
-def controller_config_from_yaml() -> FlightControlConfig:
+def attitude_yaml() -> dict:
     import yaml
     from pathlib import Path
-    from tiltwing_control.attitude import flight_control_config
     path = Path(__file__).resolve().parents[2] / 'config' / 'control_attitude.yaml'
-    params = yaml.safe_load(path.read_text())['/**/attitude_controller']['ros__parameters']
-    return flight_control_config({k: v for k, v in params.items() if '.' in k})
+    return yaml.safe_load(path.read_text())['/**/attitude_controller']['ros__parameters']
+
+
+def controller_config_from_yaml() -> FlightControlConfig:
+    from tiltwing_control.attitude import flight_control_config
+    return flight_control_config({k: v for k, v in attitude_yaml().items() if '.' in k})
 
 
 def standard_take_off(seed: int = 1, **kw) -> HoverSim:
     kw.setdefault('controller_config', controller_config_from_yaml())
     kw.setdefault('mode_config', ModeConfig(spin_up_s=SPIN_UP_S))
     kw.setdefault('initial_rpy_rad', INITIAL_RPY_RAD)
+    kw.setdefault('sync_config', HOVER_SYNC)
+    kw.setdefault('control_rate_hz', float(attitude_yaml()['control_rate_hz']))
+    kw['plant_overrides'] = {**CRADLE, **(kw.get('plant_overrides') or {})}
     sim = HoverSim(seed=seed, **kw)
     sim.request_mode(HOVER)
     return sim
@@ -339,12 +372,25 @@ def diverged(sim: HoverSim) -> bool:
     return sim.t > 0.1 and sim.true_tilt_deg() > DIVERGED_DEG
 
 
+def take_off_s(sim: HoverSim) -> float:
+    """When the robot is airborne and controlled: HOVER reported and the cradle let go."""
+    a = sim.log.arrays()
+    hover = np.flatnonzero((a['mode'] == HOVER) & (a['target'] == HOVER))
+    t_hover = float(a['t'][hover[0]]) if hover.size else math.inf
+    rel = sim.plant.cradle_release_s
+    return max(t_hover, rel if rel is not None else 0.0)
+
+
 def fly_hover(hover_s: float, seed: int = 1, on_tick=None, **kw):
-    """Take off and hover ``hover_s`` after HOVER is reported (+ SETTLE_S), stopping early if
-    the cycle-averaged tilt passes DIVERGED_DEG. Returns (sim, report)."""
+    """Take off and hover ``hover_s`` after take-off (HOVER reported and released from the
+    cradle) + SETTLE_S, stopping early if the cycle-averaged tilt passes DIVERGED_DEG.
+    Returns (sim, report)."""
     sim = standard_take_off(seed, **kw)
-    sim.run(SPIN_UP_S + 5.0, on_tick, stop_when=lambda s: diverged(s) or s.state.mode == HOVER)
-    if sim.state.mode != HOVER or diverged(sim):
+
+    def airborne(s):
+        return s.state.mode == HOVER and not s.plant.held_in_cradle
+    sim.run(SPIN_UP_S + 5.0, on_tick, stop_when=lambda s: diverged(s) or airborne(s))
+    if not airborne(sim) or diverged(sim):
         return sim, evaluate_hover(sim, sim.t, sim.t, completed=False)
     t0 = sim.t + SETTLE_S
     ok = sim.run(SETTLE_S + hover_s, on_tick, stop_when=diverged)

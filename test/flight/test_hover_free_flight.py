@@ -1,10 +1,16 @@
 """Closed-loop free flight in pure Python: Plant ('free') + mixers (hover) + PLL + flight control.
 
 The graph's cores at the graph's rates (test/flight/hover_harness.py), deterministic (seeded
-sensor noise). Issue 5's acceptance flight (hover within +-5 deg and +-5 cm for 30 s, a yaw
-turn) is NOT achieved yet: roll cannot be stabilised by differential throttle in this plant
-(measured causes in docs/flight_control.md, "Why hover fails"; figures from
-bench/report_hover.py). Its tests are added when it flies; these pin what does work.
+sensor noise), from the plant's launch cradle 1 m up with the identified hover design
+(config/control_attitude.yaml: roll on the raw IMU sample routed to the antisymmetric tilt,
+yaw routed to the split-cycle differential, pitch on the cycle average; wing_sync with
+split-cycle roll at 90 deg). What it achieves, measured (docs/flight_control.md, "Hover
+design"; bench/report_hover.py): with the graph timing the gains were tuned on (mixing on the
+mode manager's 100 Hz tick, wing_sync at 250 Hz: TICK) a bounded hover, altitude within a few
+cm, with a residual roll/yaw oscillation of ~5-15 deg (up to ~30 deg) -- NOT issue 5's +-5 deg;
+with today's event-driven graph (mixing on arrival, wing_sync per sample: the harness
+default) the same gains roll/yaw past 60 deg within ~2 s. The must-show and the event-driven
+hover are strict xfails below; the other tests pin what does work.
 """
 import math
 
@@ -14,12 +20,15 @@ import pytest
 from flight.hover_harness import fly_hover, standard_take_off
 from tiltwing_control.attitude import quat_to_euler
 
+HOVER_S = 4.0
+#: the graph timing the gains were tuned on (see the module docstring)
+TICK = {'mix_on_arrival': False, 'sync_rate_hz': 250.0}
 
 
 @pytest.fixture(scope='module')
 def hover_flight():
-    # Runs until 8 s of hover or until the attitude diverges (today: within about a second).
-    return fly_hover(8.0, seed=1)
+    # Take-off from the cradle, SETTLE_S, then HOVER_S of hover (stopped if the tilt passes 60 deg).
+    return fly_hover(HOVER_S, seed=1, **TICK)
 
 
 def test_same_seed_same_flight():
@@ -51,8 +60,9 @@ def test_spin_up_is_a_symmetric_motor_ramp_without_moment_demands():
 
 def test_the_loops_act_against_the_take_off_disturbance(hover_flight):
     """In the closed loop the moment demands oppose the cycle-averaged attitude error whenever
-    it is large (the take-off kick of the first strokes), and the thrust demand rises while the
-    robot is below its altitude setpoint: the cascade has the right signs against the plant."""
+    it is large (the release kick of the first strokes), and the thrust demand rises while the
+    robot is below its altitude setpoint: the cascade has the right signs against the plant.
+    The roll loop's moment is published on the yaw channel (rate.output_matrix), with + sign."""
     sim, _ = hover_flight
     a = sim.log.arrays()
     hold = sim.ctrl.config.modes.spin_up_hold_s
@@ -62,11 +72,58 @@ def test_the_loops_act_against_the_take_off_disturbance(hover_flight):
     for i in np.flatnonzero(active):
         r, p, _ = quat_to_euler(a['q_avg'][i])
         rs, ps, _ = quat_to_euler(a['q_sp'][i])
-        for err, m in ((p - ps, a['wrench'][i, 2]), (r - rs, a['wrench'][i, 1])):
-            if abs(err) > math.radians(10.0):
+        for err, m in ((p - ps, a['wrench'][i, 2]), (r - rs, a['wrench'][i, 3])):
+            if abs(err) > math.radians(8.0):
                 n += 1
                 right += np.sign(m) == -np.sign(err)
     assert n >= 5
     assert right / n >= 0.8, (right, n)
-    below = active & (a['pos_avg'][:, 2] < a['pos_sp'][:, 2] - 0.05)
+    below = active & (a['pos_avg'][:, 2] < a['pos_sp'][:, 2] - 0.01)
     assert np.any(below) and np.all(a['wrench'][below, 0] > 0.03 * 9.80665 * 0.99)
+
+
+def test_cradle_take_off_holds_level_then_lets_go_at_lift():
+    """The body stays level and at rest in the cradle while the wings spin up, and the cradle
+    lets go once a whole cycle's mean lift exceeds the weight (the plant decides), after HOVER
+    is requested and before the spin-up is long over."""
+    sim = standard_take_off(seed=1)
+    sim.run(0.3)
+    a = sim.log.arrays()
+    assert sim.plant.held_in_cradle
+    assert np.allclose(a['pos'][:, 2], 1.0, atol=1e-9)
+    assert max(math.degrees(max(abs(x) for x in quat_to_euler(q)[:2])) for q in a['q_true']) < 1e-6
+    sim.run(1.2)
+    rel = sim.plant.cradle_release_s
+    assert rel is not None and 0.3 < rel < 1.5
+
+
+def test_hover_stays_bounded_after_take_off(hover_flight):
+    """What the identified design achieves (TICK timing): the flight completes (never past 60 deg), the
+    cycle-averaged tilt stays within 20 deg and the altitude within 5 cm over HOVER_S after
+    the settling time, with the PLL locked throughout. (The old routing -- roll on the
+    differential, every axis on the cycle average -- rolled past 60 deg within a second.)"""
+    sim, rep = hover_flight
+    assert rep.completed, rep
+    assert rep.window_s[1] - rep.window_s[0] >= HOVER_S - 0.02
+    assert rep.max_tilt_error_deg < 20.0, rep
+    assert rep.max_altitude_error_m < 0.05, rep
+    assert rep.locked_fraction == 1.0, rep
+
+
+@pytest.mark.xfail(strict=True, reason='issue 5 must-show not achieved: a residual roll/yaw oscillation of '
+                   '~5-15 deg remains (docs/flight_control.md, "Hover design")')
+def test_must_show_hover_within_5_deg_and_5_cm(hover_flight):
+    """Issue 5: hover within +-5 deg of attitude and +-5 cm of altitude (cycle-averaged) after
+    take-off. Checked over the first HOVER_S s (it already fails there; the 30 s flight is
+    bench/report_hover.py). When this passes, extend it to the 30 s of the issue."""
+    _, rep = hover_flight
+    assert rep.completed
+    assert rep.max_attitude_error_deg <= 5.0 and rep.max_altitude_error_m <= 0.05, rep
+
+
+@pytest.mark.xfail(strict=True, reason='the gains have no margin for the event-driven graph: less command latency '
+                   'and the roll/yaw oscillation grows past 60 deg within ~2 s (docs/flight_control.md, "Hover design")')
+def test_hover_stays_bounded_in_the_event_driven_graph():
+    """The same bounded hover with today's graph timing (the harness default)."""
+    _, rep = fly_hover(HOVER_S, seed=1)
+    assert rep.completed and rep.max_tilt_error_deg < 20.0 and rep.max_altitude_error_m < 0.05, rep
