@@ -7,7 +7,7 @@ yaw routed to the split-cycle differential, pitch on the cycle average; wing_syn
 split-cycle roll at 90 deg). What it achieves, measured (docs/flight_control.md, "Hover
 design"; bench/report_hover.py): with the graph timing the gains were tuned on (mixing on the
 mode manager's 100 Hz tick, wing_sync at 250 Hz: TICK) a bounded hover, altitude within a few
-cm, with a residual roll/yaw oscillation of ~5-15 deg (up to ~30 deg) -- NOT issue 5's +-5 deg;
+cm, with a residual roll/yaw oscillation (tilt median ~3 deg, peaks ~13 deg) -- NOT issue 5's +-5 deg;
 with today's event-driven graph (mixing on arrival, wing_sync per sample: the harness
 default) the same gains roll/yaw past 60 deg within ~2 s. The must-show and the event-driven
 hover are strict xfails below; the other tests pin what does work.
@@ -110,8 +110,8 @@ def test_hover_stays_bounded_after_take_off(hover_flight):
     assert rep.locked_fraction == 1.0, rep
 
 
-@pytest.mark.xfail(strict=True, reason='issue 5 must-show not achieved: a residual roll/yaw oscillation of '
-                   '~5-15 deg remains (docs/flight_control.md, "Hover design")')
+@pytest.mark.xfail(strict=True, reason='issue 5 must-show not achieved: a residual roll/yaw oscillation '
+                   '(peaks ~13 deg) remains (docs/flight_control.md, "Hover design")')
 def test_must_show_hover_within_5_deg_and_5_cm(hover_flight):
     """Issue 5: hover within +-5 deg of attitude and +-5 cm of altitude (cycle-averaged) after
     take-off. Checked over the first HOVER_S s (it already fails there; the 30 s flight is
