@@ -22,6 +22,7 @@
     filter.lowpass_hz: 0.0                                 # extra first-order low-pass after the notches, Hz (0: off)
     filter.derivative_tau_s: 0.0                           # low-pass of the rate derivative (D term), s (0: none)
     filter.raw_weight: [1.0, 0.0, 0.0]                     # roll on the raw IMU sample (little intra-cycle roll), pitch/yaw on the cycle average
+    filter.raw_window_cycles: 0.25                         # raw share: mean over a quarter period (the event-driven graph needs its ~12 ms)
     # Gains from the free-flight identification (bench/identify_free_flight.py, docs/flight_control.md
     # "Hover design"): with the mixer's hover slopes they give antisymmetric tilt = 0.3 rad per rad
     # of roll + 0.01 s x roll rate, symmetric tilt = -(0.2 pitch + 0.02 s x pitch rate), split-cycle

@@ -443,6 +443,19 @@ def test_raw_share_takes_roll_without_the_averaging_delay_and_keeps_the_pitch_av
         assert max(abs(m) for m in pitch_m) < 0.1 * base.rate.torque_limit_nm[1], k
 
 
+def test_raw_share_over_a_quarter_period_takes_the_step_after_that_quarter():
+    """filter.raw_window_cycles 0.25: the raw share is the mean over T/4 (25 ms at 10 Hz): a
+    roll step is partly in the error after 20 ms and wholly after the quarter period."""
+    cfg = FlightControlConfig().replace(**{'modes.spin_up_hold_s': 0.0, 'filter.raw_weight': (1.0, 0.0, 0.0),
+                                           'filter.raw_window_cycles': 0.25})
+    c = FlightController(cfg)
+    c.set_flight_mode(0.0, HOVER, HOVER)
+    res = _swinging_then_rolled(c, 0.5, 0.6)
+    err = {round(t, 3): o.attitude_error_rad[0] for t, o in res}
+    assert 0.5 * D(6) < err[0.52] < 0.95 * D(6)
+    assert err[0.54] == pytest.approx(D(6), rel=0.05)
+
+
 def test_output_matrix_routes_each_loop_to_its_wrench_axes():
     """rate.output_matrix: roll loop -> yaw channel (+1), yaw loop -> roll channel (-1); a roll
     error then only appears on the published yaw moment, with the matrix's sign."""

@@ -9,7 +9,7 @@ design"; bench/report_hover.py): with the graph timing the gains were tuned on (
 mode manager's 100 Hz tick, wing_sync at 250 Hz: TICK) a bounded hover, altitude within a few
 cm, with a residual roll/yaw oscillation (tilt median ~3 deg, peaks ~13 deg) -- NOT issue 5's +-5 deg;
 with today's event-driven graph (mixing on arrival, wing_sync per sample: the harness
-default) the same gains roll/yaw past 60 deg within ~2 s. The must-show and the event-driven
+default) the same gains roll/yaw past 60 deg after 4-9 s. The must-show and the event-driven
 hover are strict xfails below; the other tests pin what does work.
 """
 import math
@@ -121,8 +121,9 @@ def test_must_show_hover_within_5_deg_and_5_cm(hover_flight):
     assert rep.max_attitude_error_deg <= 5.0 and rep.max_altitude_error_m <= 0.05, rep
 
 
-@pytest.mark.xfail(strict=True, reason='the gains have no margin for the event-driven graph: less command latency '
-                   'and the roll/yaw oscillation grows past 60 deg within ~2 s (docs/flight_control.md, "Hover design")')
+@pytest.mark.xfail(strict=True, reason='the gains have no margin for the event-driven graph: with ~10 ms less command '
+                   'latency the roll/yaw oscillation grows (median tilt 8-17 deg, past 60 deg after 4-9 s; '
+                   'docs/flight_control.md, "Hover design")')
 def test_hover_stays_bounded_in_the_event_driven_graph():
     """The same bounded hover with today's graph timing (the harness default)."""
     _, rep = fly_hover(HOVER_S, seed=1)

@@ -506,6 +506,8 @@ class FilterConfig:
     in the attitude error and the body rate the loops act on (0: the filter's output only, 1:
     the raw sample). The in-phase wings swing the body in pitch within each stroke but hardly
     in roll, so roll can skip the filter's half-period delay while pitch keeps it.
+    ``raw_window_cycles`` > 0 makes that share the mean over this fraction of a flapping period
+    instead of the latest sample (0.25: ~12 ms of delay, and the ripple at 4f and above gone).
     """
 
     kind: str = 'cycle_average'
@@ -518,8 +520,10 @@ class FilterConfig:
     lowpass_hz: float = 0.0
     derivative_tau_s: float = 0.0
     raw_weight: Tuple[float, float, float] = (0.0, 0.0, 0.0)
+    raw_window_cycles: float = 0.0
 
     def __post_init__(self):
+        check_range('filter.raw_window_cycles', self.raw_window_cycles, 0.0, 1.0)
         object.__setattr__(self, 'raw_weight', _vec3('filter.raw_weight', self.raw_weight, 0.0, 1.0))
         check_choice('filter.kind', self.kind, ('cycle_average', 'notch', 'none'))
         check_range('filter.min_frequency_hz', self.min_frequency_hz, 0.5, 100.0)
@@ -760,6 +764,7 @@ class FlightController:
         self._rate = VectorFilter(3, c)
         self._pos = VectorFilter(3, c)
         self._vel = VectorFilter(3, c)
+        self._raw_avg = self._raw_filters(c)
         self._axes = [RateAxis(), RateAxis(), RateAxis()]
         self._mode, self._target = IDLE, IDLE
         self._mode_t: Optional[float] = None
@@ -787,6 +792,14 @@ class FlightController:
         self._att_sp: Optional[np.ndarray] = None
         self._att_sp_t: Optional[float] = None
 
+    @staticmethod
+    def _raw_filters(c: 'FilterConfig'):
+        """Short means for the raw share (filter.raw_window_cycles), or None: latest sample."""
+        if c.raw_window_cycles <= 0.0:
+            return None
+        w = c.raw_window_cycles / c.frequency_for(None)
+        return (AttitudeAverage(w, c.max_window_s), CycleAverage(3, w, c.max_window_s))
+
     def set_config(self, config: FlightControlConfig) -> None:
         """New gains/limits; a different filter section rebuilds (and restarts) the filters."""
         old = self.config
@@ -795,10 +808,11 @@ class FlightController:
             c = config.filter
             self._att, self._rate = AttitudeFilter(c), VectorFilter(3, c)
             self._pos, self._vel = VectorFilter(3, c), VectorFilter(3, c)
+            self._raw_avg = self._raw_filters(c)
 
     def reset(self) -> None:
         """Forget the integrators, filters and setpoints (the flight mode is kept)."""
-        for f in (self._att, self._rate, self._pos, self._vel):
+        for f in (self._att, self._rate, self._pos, self._vel) + (self._raw_avg or ()):
             f.reset()
         for a in self._axes:
             a.reset()
@@ -826,7 +840,12 @@ class FlightController:
                              '(not a unit quaternion)')
         self._att.add(t, q)
         self._rate.add(t, w)
-        self._imu_raw = (quat_normalise(q), w.copy())
+        if self._raw_avg is None:
+            self._imu_raw = (quat_normalise(q), w.copy())
+        else:
+            self._raw_avg[0].add(t, q)
+            self._raw_avg[1].add(t, w)
+            self._imu_raw = (self._raw_avg[0].value(), self._raw_avg[1].value())
         self._imu_t = t
 
     def add_odometry(self, t_s: float, position_m: Sequence[float], velocity_world_mps: Sequence[float]) -> None:
@@ -847,6 +866,9 @@ class FlightController:
     def _retune(self, frequency_hz: float) -> None:
         for flt in (self._att, self._rate, self._pos, self._vel):
             flt.retune(frequency_hz)
+        if self._raw_avg is not None:
+            for flt in self._raw_avg:
+                flt.window_s = self.config.filter.raw_window_cycles / frequency_hz
 
     def set_unallocated(self, t_s: float, unallocated: Sequence[float]) -> None:
         """Part of the last demand the mixer could not produce [force_z, roll, pitch, yaw]."""
@@ -1210,6 +1232,8 @@ _DESC = {
     'filter.derivative_tau_s': ('low-pass of the rate derivative (D term), s (0: none)', 0.0, 1.0),
     'filter.raw_weight': ('share of the unfiltered IMU sample in the attitude error and rate [roll, pitch, yaw] '
                           '(0: filtered, 1: raw)', 0.0, 1.0),
+    'filter.raw_window_cycles': ('raw share: mean over this fraction of a flapping period (0: the latest sample)',
+                                 0.0, 1.0),
     'attitude.kp_per_s': ('attitude loop gain [roll, pitch, yaw]: rate setpoint per rad of error, 1/s', 0.0, 100.0),
     'attitude.max_rate_rad_s': ('rate setpoint limit [roll, pitch, yaw], rad/s', 0.0, 50.0),
     'rate.kp_per_s': ('rate loop P [roll, pitch, yaw]: angular acceleration per rad/s of error, 1/s', 0.0, 1000.0),
