@@ -29,18 +29,11 @@ from pathlib import Path
 
 import numpy as np
 
-ROOT = Path(__file__).resolve().parents[1]
-for sub in ('src/tiltwing_sim', 'src/tiltwing_control', 'src/tiltwing_msgs'):
-    sys.path.insert(0, str(ROOT / sub))
-
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from stand import DT_S, FRONT, JOINT_EVERY, SYNC_EVERY, hold  # noqa: E402
 from tiltwing_control.pll import PhaseEstimator, SyncConfig, WingSynchroniser  # noqa: E402
 from tiltwing_sim.params import SimParams  # noqa: E402
 from tiltwing_sim.plant import Plant  # noqa: E402
-
-DT_S = 5e-4
-JOINT_EVERY = 4      # 500 Hz
-SYNC_EVERY = 8       # 250 Hz
-FRONT = (math.pi / 2, math.pi / 2)
 
 
 def rig_run(u0: float, d: float, sync_cfg: SyncConfig = None, sync_on: bool = True,
@@ -100,18 +93,6 @@ def unit_roll_moments(u: float, settle_s: float = 1.0, cycles: int = 10) -> np.n
     return acc / n
 
 
-def _hold_on_stand(plant: Plant) -> None:
-    """Keep the free body level and at rest at 1 m (a virtual test stand) while the wings run.
-
-    Reaches into the plant's state (momentum form: body momenta = internal wing momenta), as
-    the plant has no stand of its own yet; a mid-air spin-up without it tumbles the body."""
-    from tiltwing_sim.plant import _mv, _quat_to_rot
-    plant._q, plant._R = (1.0, 0.0, 0.0, 0.0), _quat_to_rot((1.0, 0.0, 0.0, 0.0))
-    plant._x, plant._v, plant._w = (0.0, 0.0, 1.0), (0.0, 0.0, 0.0), (0.0, 0.0, 0.0)
-    p_rel, h_rel = plant._internal_momentum()
-    plant._P, plant._L = _mv(plant._R, p_rel), _mv(plant._R, h_rel)
-
-
 def free_flight_roll(d: float, cfg: SyncConfig, t_on_s: float = 1.0, after_s: float = 0.3,
                      u0: float = 0.72) -> list:
     """Free flight with gravity: spun up at u0 on a virtual stand (wings from the front
@@ -129,7 +110,7 @@ def free_flight_roll(d: float, cfg: SyncConfig, t_on_s: float = 1.0, after_s: fl
         plant.step(cmd, (0.0, 0.0))
         t = plant.time_s
         if t < t_on_s:
-            _hold_on_stand(plant)
+            hold(plant)
         o = plant.output(detail=False)
         att.add(t, o.orientation_xyzw)
         if (i + 1) % JOINT_EVERY == 0:

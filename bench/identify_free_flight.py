@@ -32,35 +32,16 @@ from pathlib import Path
 
 import numpy as np
 
-ROOT = Path(__file__).resolve().parents[1]
-for sub in ('src/tiltwing_sim', 'src/tiltwing_control', 'src/tiltwing_msgs'):
-    sys.path.insert(0, str(ROOT / sub))
-
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from stand import DT_S, FRONT, JOINT_EVERY, SYNC_EVERY, hold  # noqa: E402
 from tiltwing_control.attitude import quat_to_euler  # noqa: E402
 from tiltwing_control.pll import PhaseEstimator, SyncConfig, WingSynchroniser  # noqa: E402
 from tiltwing_sim.params import SimParams  # noqa: E402
-from tiltwing_sim.plant import Plant, _mv, _quat_to_rot  # noqa: E402
+from tiltwing_sim.plant import Plant  # noqa: E402
 
-DT_S = 5e-4
-JOINT_EVERY = 4      # 500 Hz
-SYNC_EVERY = 8       # 250 Hz
-FRONT = (math.pi / 2, math.pi / 2)
 U0 = 0.72            # hover trim throttle (docs/flight_control.md, item 1)
 T_ON_S = 1.0         # spin-up on the stand, s
 LEAD_S = 0.15        # logged before the release (cycle means exist from the step on)
-
-
-def _hold(plant: Plant, rotation: bool) -> None:
-    """Pin the body at 1 m, at rest (linear momentum = the wings' internal one). With
-    ``rotation`` also level and not rotating (the stand); without it a gimbal at the CoM.
-    Reaches into the plant's momentum state (the plant's cradle fixes the whole pose)."""
-    p_rel, h_rel = plant._internal_momentum()
-    if rotation:
-        plant._q, plant._R = (1.0, 0.0, 0.0, 0.0), _quat_to_rot((1.0, 0.0, 0.0, 0.0))
-        plant._w = (0.0, 0.0, 0.0)
-        plant._L = _mv(plant._R, h_rel)
-    plant._x, plant._v = (0.0, 0.0, 1.0), (0.0, 0.0, 0.0)
-    plant._P = _mv(plant._R, p_rel)
 
 
 def run(axis: str, amp: float, sync_cfg: SyncConfig, mount: str = 'free', after_s: float = 0.4,
@@ -80,9 +61,9 @@ def run(axis: str, amp: float, sync_cfg: SyncConfig, mount: str = 'free', after_
         plant.step(cmd, tilt)
         t = plant.time_s
         if t < T_ON_S:
-            _hold(plant, True)
+            hold(plant, True)
         elif mount == 'gimbal':
-            _hold(plant, False)
+            hold(plant, False)
         o = plant.output(detail=False)
         on = t >= T_ON_S
         if (i + 1) % JOINT_EVERY == 0:
