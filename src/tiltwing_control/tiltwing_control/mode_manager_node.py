@@ -85,6 +85,8 @@ class ModeManagerNode(Node):
         self.reject = Rejections(self)
         self.wrench = None
         self.wrench_t = None
+        self.wrench_accepted = 0          # counted so a client can tell a lost command from a refused one
+        self._wrench_fallback = True      # no stream yet: the default demand, nothing to announce
         self.feedback_t = [None, None]
         self.phi = [None, None]          # (t, phi) of the last sample per wing
         self.speed = [math.inf, math.inf]
@@ -135,6 +137,7 @@ class ModeManagerNode(Node):
             return self.reject('control/wrench_command', exc)
         self.wrench = [msg.wrench.force.z, msg.wrench.torque.x, msg.wrench.torque.y, msg.wrench.torque.z]
         self.wrench_t = now_s(self)
+        self.wrench_accepted += 1
         if self.MIX_ON_WRENCH:
             self._control()
             self._wrench_controlled = True
@@ -233,6 +236,11 @@ class ModeManagerNode(Node):
             self._diagnostics()
         fresh = self.wrench_t is not None and t - self.wrench_t <= self.p['wrench_timeout_s']
         demand = self.wrench if fresh else [self.p['default_thrust_n'], 0.0, 0.0, 0.0]
+        if not fresh and not self._wrench_fallback:    # a stream that stopped: say so, once
+            self.get_logger().warning(
+                f"no control/wrench_command for {self.p['wrench_timeout_s']:g} s: default demand "
+                f"(thrust {self.p['default_thrust_n']:g} N, moments 0) until the stream returns")
+        self._wrench_fallback = not fresh
         # Degraded (stale inputs): thrust only, so the tilts stay at the trim and the throttle
         # symmetric; the moments are reported unallocated below.
         alloc_demand = list(demand) if st.allocate_moments else [demand[0], 0.0, 0.0, 0.0]
@@ -279,7 +287,9 @@ class ModeManagerNode(Node):
         vals = {'mode': MODE_NAMES[st.mode], 'target_mode': MODE_NAMES[st.target_mode], 'phase': st.phase,
                 'degraded': st.degraded or 'no', 'moments_allocated': str(st.allocate_moments),
                 'feedback_fresh': str(inp.feedback_ok), 'sync_status_fresh': str(inp.sync_fresh),
-                'pll_locked': str(inp.pll_locked)}
+                'pll_locked': str(inp.pll_locked),
+                'wrench_command_fresh': str(self.wrench_t is not None and t - self.wrench_t <= self.p['wrench_timeout_s']),
+                'wrench_commands_accepted': str(self.wrench_accepted), 'rejected_inputs': str(self.reject.total)}
         d.values = [KeyValue(key=k, value=v) for k, v in vals.items()]
         arr = DiagnosticArray()
         arr.header.stamp = self.get_clock().now().to_msg()
