@@ -13,9 +13,16 @@
       <arg name="plant" value="$(var plant)"/>
     </include>
     <!-- control_<plant>.yaml: use_sim_time on the simulated plant, wall time on hardware. -->
-    <node pkg="tiltwing_control" exec="wing_sync" name="wing_sync" output="screen">
+    <node pkg="tiltwing_control" exec="wing_sync" name="wing_sync" output="screen" unless="$(var flight_control)">
       <param from="$(find-pkg-share tiltwing_control)/config/control.yaml"/>
       <param from="$(find-pkg-share tiltwing_control)/config/control_$(var plant).yaml"/>
+    </node>
+    <!-- Closed-loop free flight: roll reaches the motors as the phase-locked split-cycle
+         modulation at its free-flight phase (control_free_flight.yaml). -->
+    <node pkg="tiltwing_control" exec="wing_sync" name="wing_sync" output="screen" if="$(var flight_control)">
+      <param from="$(find-pkg-share tiltwing_control)/config/control.yaml"/>
+      <param from="$(find-pkg-share tiltwing_control)/config/control_$(var plant).yaml"/>
+      <param from="$(find-pkg-share tiltwing_control)/config/control_free_flight.yaml"/>
     </node>
     <node pkg="tiltwing_control" exec="mode_manager" name="mode_manager" output="screen">
       <param from="$(find-pkg-share tiltwing_control)/config/control.yaml"/>
