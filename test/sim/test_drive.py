@@ -77,3 +77,41 @@ def test_ideal_drive_is_constant_crank_speed_scaled_by_command():
     plant, dpsi = _run({'motor_model': 'ideal', 'ideal_frequency_hz': 10.0}, (1.0, -0.5), 0.4)
     assert dpsi[0] == pytest.approx(2 * math.pi * 10.0 * 0.4, rel=1e-3)
     assert dpsi[1] == pytest.approx(-2 * math.pi * 5.0 * 0.4, rel=1e-3)
+
+
+def _glide_wind(flat, tilt_rad, cmd=(0.0, 0.0), ramp_s=0.5, rest_s=0.5):
+    """Crank at mid-stroke, stroke planes tilted, the 6 m/s head wind ramped up (as a fan spins up)."""
+    plant = Plant(SimParams.from_flat({'mechanism.initial_crank_rad': (0.0, 0.0), **flat}))
+    n = int(ramp_s / plant.dt_s)
+    for i in range(n):
+        plant.wind_mps = (-6.0 * (i + 1) / n, 0.0, 0.0)
+        plant.step(cmd, (tilt_rad, tilt_rad))
+    plant.run(int(rest_s / plant.dt_s), cmd, (tilt_rad, tilt_rad))
+    return plant
+
+
+@pytest.mark.parametrize('tilt_deg', [25.0, 40.0])
+def test_load_dependent_stiction_holds_the_glide_wind_on_the_stuck_crank(tilt_deg):
+    """The wind's load on the crank of a wing at rest exceeds the load-independent stiction
+    N tau_s, yet the train holds it (paper Table II: held at 6 m/s with the servo idle) because
+    the static friction of teeth and bearings grows with the load they carry; without that
+    term the same wing is blown back."""
+    plant = _glide_wind({}, math.radians(tilt_deg))
+    assert plant.crank_rad == (0.0, 0.0) and all(plant._stuck)
+    c = plant.crank_load(0)
+    parts = [v for k, v in c.items() if k.startswith('aero_')] + [c['gravity'], c['inertial'], c['pitch_coupling']]
+    assert c['wing'] == pytest.approx(sum(parts), rel=1e-12, abs=1e-15)
+    assert c['hold'] == pytest.approx(c['wing'] + c['motor']) and c['motor'] == 0.0
+    assert abs(c['wing']) > c['stiction_const']                 # the old model's limit alone: slips
+    assert abs(c['hold']) <= c['stiction_limit']
+    assert c['stiction_load'] == pytest.approx(SimParams().motor.static_load_friction * abs(c['wing']))
+    assert abs(c['aero_drag'] + c['aero_lift']) > 0.9 * abs(c['wing'])   # translational air load
+    old = _glide_wind({'motor.static_load_friction': 0.0}, math.radians(tilt_deg))
+    assert old.crank_rad[0] < -0.3                              # blown back, toward -phi
+
+
+def test_motor_still_moves_the_wing_against_and_with_the_glide_wind():
+    for u in (0.5, -0.5):
+        plant = _glide_wind({}, math.radians(40.0), ramp_s=0.5, rest_s=0.0)
+        plant.run(50, (u, u), (math.radians(40.0),) * 2)
+        assert plant.crank_rad[0] * u > 0.05

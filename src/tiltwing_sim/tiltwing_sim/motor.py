@@ -8,10 +8,15 @@ DC model (per wing, at the motor shaft, omega_m = N dpsi/dt):
 
 Friction of the whole transmission (gears, yoke, rack, sleeve bearings) is
 lumped at the motor shaft: stiction tau_s (breakaway), Coulomb tau_c and
-viscous b.  While stuck the shaft holds until the torque needed to keep it
-still exceeds tau_s (Karnopp stick-slip); that is what makes the glide-mode
-position servo need large commands and overshoot (paper Sec. IV-E).  Inside
-the ESC deadband the windings are open (coast, no braking).
+viscous b.  While stuck the crank holds until the torque needed to keep it
+still exceeds N tau_s + f_L |T_w| (Karnopp stick-slip), T_w being the wing's
+load torque on the crank: the tooth and bearing forces, hence their static
+friction, grow with the load the train carries (f_L = 1 - static backdrive
+efficiency).  Without it the 6 m/s glide wind backdrove the train, which the
+paper's rig did not (Table II: wing held at 1 deg with the servo idle).
+That stiction is what makes the glide-mode position servo need large
+commands and overshoot (paper Sec. IV-E).  Inside the ESC deadband the
+windings are open (coast, no braking).
 
 The ideal drive imposes dpsi/dt = 2 pi f_ideal u (the paper's constant-speed
 multibody motor) and reports the torque it would need.
@@ -38,6 +43,7 @@ class DCMotor:
     tau_s: float        # N m, stiction (breakaway)
     tau_c: float        # N m, Coulomb
     visc: float         # N m s/rad
+    load_stiction: float = 0.0   # -, static friction per unit of the wing's load torque on the crank
 
     @classmethod
     def from_params(cls, p: MotorParams, wing: int) -> 'DCMotor':
@@ -46,7 +52,7 @@ class DCMotor:
         return cls(k_t=60.0 / (2.0 * math.pi * kv), resistance=p.resistance_ohm * p.resistance_scale[wing],
                    v_bus=p.supply_voltage_v, deadband=p.deadband, inertia=p.rotor_inertia_kgm2,
                    gear=p.gear_ratio, tau_s=p.static_friction_nm * f, tau_c=p.coulomb_friction_nm * f,
-                   visc=p.viscous_friction_nms * f)
+                   visc=p.viscous_friction_nms * f, load_stiction=min(1.0, p.static_load_friction * f))
 
     def voltage(self, u: float) -> float:
         """Applied voltage (V) for a command u in [-1, 1]; NaN if open (deadband)."""
@@ -73,6 +79,11 @@ class DCMotor:
 
     def stall_torque(self) -> float:
         return self.k_t * self.v_bus / self.resistance
+
+    def holds(self, hold_crank_nm: float, wing_load_crank_nm: float) -> bool:
+        """Stuck crank: can static friction supply ``hold_crank_nm`` (N m at the crank, what keeps
+        it still) while the wing loads the crank with ``wing_load_crank_nm``?"""
+        return abs(hold_crank_nm) <= self.gear * self.tau_s + self.load_stiction * abs(wing_load_crank_nm)
 
     def breakaway_command(self) -> float:
         """Smallest |u| whose stall torque beats stiction (unloaded mechanism)."""

@@ -93,6 +93,9 @@ class MotorParams(_Validated):
     gear_ratio: float = _p(19.0, '-', 'reduction motor shaft : crank (paper 19x)', 1.0, 200.0)
     static_friction_nm: float = _p(0.6e-3, 'N m', 'breakaway (stiction) torque of the transmission at the motor shaft', 0.0, 0.1)
     coulomb_friction_nm: float = _p(0.35e-3, 'N m', 'sliding (Coulomb) friction torque at the motor shaft', 0.0, 0.1)
+    static_load_friction: float = _p(0.6, '-', 'load-dependent stiction: fraction of the wing\'s load torque on the stuck crank '
+                                     'that the train\'s static friction also resists (1 - static backdrive efficiency; '
+                                     'estimate sim_model.md, Drive)', 0.0, 1.0)
     viscous_friction_nms: float = _p(1.0e-7, 'N m s/rad', 'viscous friction at the motor shaft', 0.0, 1e-3)
     deadband: float = _p(0.05, '-', 'ESC deadband on |command| (windings open inside it)', 0.0, 0.5)
     kv_scale: Tuple[float, float] = _p((1.0, 1.0), '-', 'per-wing KV scale factor (left, right) for deliberate mismatch', 0.5, 1.5, length=2)

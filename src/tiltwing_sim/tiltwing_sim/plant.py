@@ -503,7 +503,8 @@ class Plant:
             if locked:
                 thdd = 0.0
             hold = b1 - M12 * thdd
-            if abs(hold) <= N * mot.tau_s:
+            # the wing's share of it loads the teeth and bearings, and so their static friction
+            if mot.holds(hold, hold - N * tau_m):
                 self._acc[k] = (gpp * psid * psid, thdd)
                 return (0.0, thdd, thdd_free, locked, True, 0.0, M11, M12)
             s = 1.0 if hold > 0 else -1.0   # breakaway
@@ -988,6 +989,48 @@ class Plant:
         Hd = tuple(-sg * (mR2 * t1[i] + K * (t2[i] + t3[i]) + Ip * t4[i]) for i in range(3))
         return (self._basis_to_S(tuple(m * x for x in a), sg, sf, cf, cb, sb),
                 self._basis_to_S(Hd, sg, sf, cf, cb, sb))
+
+    def crank_load(self, k: int) -> Dict[str, float]:
+        """Torques on wing k's crank (N m, positive driving +psi) at the current state and command.
+
+        Keys: one per aerodynamic term (``aero_<term>``, the generalised force on phi times
+        dphi/dpsi), ``gravity``, ``pitch_coupling`` (the reaction of the pitch's acceleration),
+        ``inertial`` (velocity terms), ``wing`` (their sum: the wing's load on the crank), ``motor``
+        (N tau_m), ``hold`` (what friction must supply to keep the crank still), and the static
+        friction it may supply: ``stiction_limit`` = N tau_s + f_L |wing| (``stiction_const``,
+        ``stiction_load``); ``stuck``.  What decides stick or slip in the drive, term by term.
+        """
+        sg, sp, cp, phi, gp, phid, sf, cf, cb, sb, gP, th, thd, st, ct = self._geo[k]
+        out: Dict[str, float] = {}
+        ld = self._loads[k]
+        a = self._acc[k][0]
+        for j, name in enumerate(TERMS):
+            q = ld[7 * j + 2] + st * ld[7 * j + 6]
+            if j == 3:
+                q += (ld[30] + st * ld[34]) * a
+            out['aero_' + name] = gp * q
+        m = self._m_w
+        g_r = cf * gP[0] - sg * sf * gP[1]
+        g_f = -sf * gP[0] - sg * cf * gP[1]
+        out['gravity'] = gp * m * (self._rbar * g_f + self._half_c * st * g_r)
+        Jphi = self._If0 + self._Ip * st * st
+        psid = self._psid[k]
+        hvel = 2.0 * self._Ip * st * ct * thd * phid + self._K * st * thd * thd
+        out['inertial'] = -gp * hvel - Jphi * gp * (-self._h * sp) * psid * psid
+        out['pitch_coupling'] = self._K * ct * gp * self._sol[k][1] if not self._ideal else 0.0
+        out['wing'] = sum(out[x] for x in list(out))
+        if self._ideal:
+            out['motor'] = out['hold'] = math.nan
+            out['stiction_const'] = out['stiction_load'] = out['stiction_limit'] = 0.0
+        else:
+            mot = self._motors[k]
+            out['motor'] = mot.gear * self._motor_aux[k][2]
+            out['hold'] = out['wing'] + out['motor']
+            out['stiction_const'] = mot.gear * mot.tau_s
+            out['stiction_load'] = mot.load_stiction * abs(out['wing'])
+            out['stiction_limit'] = out['stiction_const'] + out['stiction_load']
+        out['stuck'] = float(self._stuck[k])
+        return out
 
     def _flap_torque(self, k):
         """Aerodynamic generalised force on phi (N m), positive driving +phi."""

@@ -372,3 +372,34 @@ def free_flight_convergence(dts_s=(2e-3, 1e-3, 5e-4, 2.5e-4, 1.25e-4), throttle:
 def glide_sweep(params: SimParams = None, tilts_deg=(25, 30, 35, 40, 45, 50), airspeed_mps: float = 6.0):
     """Paper Table glidetest: tilt 25..50 deg in a 6 m/s head wind, wing held at zero dihedral."""
     return [glide_point(params, math.radians(b), airspeed_mps) for b in tilts_deg]
+
+
+def static_backdrive_estimate(mu_gear: float = 0.35, mu_bearing: float = 0.25, teeth=((10, 44), (10, 44)),
+                              pinion_teeth: int = 16, shafts: int = 3, shaft_to_pitch: float = 1.0 / 6.0,
+                              guide_offset_to_span: float = 0.5):
+    """Static backdrive efficiency of the paper's train, element by element (the default of
+    ``motor.static_load_friction`` is 1 minus it, rounded; sim_model.md, Drive).
+
+    Each element's static loss fraction e (forward efficiency 1 - e; backward 2 - 1/(1 - e),
+    the single-friction-contact rule: backdriving loses more than driving):
+    spur meshes e = pi mu (1/z1 + 1/z2) (sliding loss along the path of contact); the
+    rack-and-pinion the same with z_rack = inf; each shaft's sleeve bearings e = mu_b r_shaft /
+    r_pitch; the linear guide, pushed off its axis by the yoke, e = 2 mu_b a/L (edge-loaded
+    bushings, offset a, span L); the Scotch-yoke pin rolls (nylon sleeve) and slides little near
+    mid-stroke: none.  Defaults: module 0.5 toy gears (19x ~ two 10:44 stages), 16-tooth
+    pinion (8 mm), 2 mm brass shafts in iglidur bushings, static coefficients of dry polymer
+    pairs (0.3-0.4) and polymer on brass (0.2-0.3).  Returns (rows (name, e, eta_backward),
+    total backward efficiency)."""
+    rows = []
+    for i, (z1, z2) in enumerate(teeth):
+        rows.append((f'spur mesh {i + 1} ({z1}:{z2})', math.pi * mu_gear * (1.0 / z1 + 1.0 / z2)))
+    rows.append((f'rack and pinion ({pinion_teeth} teeth)', math.pi * mu_gear / pinion_teeth))
+    for i in range(shafts):
+        rows.append((f'sleeve bearings, shaft {i + 1}', mu_bearing * shaft_to_pitch))
+    rows.append(('linear guide (yoke force off axis)', 2.0 * mu_bearing * guide_offset_to_span))
+    out, total = [], 1.0
+    for name, e in rows:
+        eta_b = max(0.0, 2.0 - 1.0 / (1.0 - e))
+        out.append((name, e, eta_b))
+        total *= eta_b
+    return out, total
