@@ -353,10 +353,9 @@ class _PaperEscVariant:
 
 
 def _servo_run(make_servo, wind_mps=0.0, steps=SERVO_STEPS, hold=SERVO_HOLD_S):
-    plant = make_plant({'joint_noise_rad': D(0.2)})
-    plant.wind_mps = (-wind_mps, 0.0, 0.0)
-    log = run_servo(plant, [make_servo(), make_servo()], tdih.steps_fn(steps, hold), hold * len(steps),
-                    tdih.GLIDE_TILT)
+    # wind ramped up with the motors off first, as the fan spins up (tdih.glide_plant)
+    plant = tdih.glide_plant(wind_mps)
+    log = tdih.run_steps(plant, [make_servo(), make_servo()], steps, hold)
     final, motion = tdih.settle_errors(log, steps, hold)
     return log, final, motion
 
@@ -444,28 +443,48 @@ def servo_steps():
           f'{mp.deadband:.2f} (windings open: the wing coasts); rotor time constant J R / K_t^2 = '
           f'{1e3 * mp.rotor_inertia_kgm2 * mp.resistance_ohm / k_t ** 2:.1f} ms (wing inertia adds to it)')
 
-    # The 6 m/s head wind backdrives the transmission: how far a wing at rest is blown back with
-    # no command, and the smallest constant command that holds it (within 0.5 deg for 0.25 s).
-    print(f'\n{SERVO_WIND_MPS:.0f} m/s head wind, tilt 40 deg, wing at rest: blown back with command 0, and the '
-          'smallest command that holds it (within 0.5 deg for 0.25 s; grid 0.01)')
+    # The 6 m/s head wind on a wing at rest with the motor off: what loads the stuck crank, term by
+    # term, against what static friction can hold (Plant.crank_load), and where the wing ends up.
+    mp = SimParams().motor
+    print(f'\n{SERVO_WIND_MPS:.0f} m/s head wind ramped up over {tdih.WIND_RAMP_S:.1f} s, motor off (command 0), '
+          'wing at rest: torques on the stuck crank (mN m; + drives +psi), left wing, at full wind')
+    print(f'  static friction limit = N tau_s + f_L |wing| = {1e3 * mp.gear_ratio * mp.static_friction_nm:.1f} + '
+          f'{mp.static_load_friction:.2f} |wing|; the old model had f_L = 0')
+    rows, eta_b = study.static_backdrive_estimate()
+    print('  f_L = 1 - static backdrive efficiency of the train, estimated element by element '
+          '(study.static_backdrive_estimate): ' + ', '.join(f'{n} e {e:.3f} -> {b:.3f}' for n, e, b in rows)
+          + f'; product {eta_b:.3f}, f_L = {1 - eta_b:.3f}')
+    # The same load from the paper's measured glide forces (Table II: lift L, resultant R at 6 m/s):
+    # along the stroke D cos(beta) + L sin(beta), at the plate's centroid, times dphi/dpsi at mid-stroke.
+    sp = SimParams()
+    r_c = sp.wing.root_offset_m + 0.5 * sp.wing.span_m
+    h = 0.5 * sp.mechanism.amplitude_rad
+    paper = ((25, 0.174, 0.223), (30, 0.157, 0.204), (35, 0.163, 0.197), (40, 0.167, 0.189), (45, 0.152, 0.169),
+             (50, 0.138, 0.152))
+    print(f'  paper Table II forces -> crank load at mid-stroke (centroid {1e3 * r_c:.0f} mm, dphi/dpsi {h:.2f}): '
+          + ', '.join(f'{b} deg {1e3 * h * r_c * (math.sqrt(R * R - L * L) * math.cos(D(b)) + L * math.sin(D(b))):.1f}'
+                      for b, L, R in paper) + ' mN m')
+    print(f'{"tilt":>6} {"phi0":>5} {"drag":>7} {"lift":>7} {"rot":>6} {"added":>6} {"grav":>6} {"coupl":>6} '
+          f'{"wing":>7} {"limit":>6} {"ratio":>6} | {"moved":>7} {"f_L = 0: moved":>15}')
     amp2 = SimParams().mechanism.amplitude_rad / 2.0
-    for phi_deg in (-20.0, 0.0, 20.0):
-        psi = math.asin(D(phi_deg) / amp2)
-        blown, held = {}, None
-        for u in np.arange(0.0, 0.405, 0.01):
-            q = make_plant({}, crank_rad=(psi, psi))
-            q.reset(crank_rad=(psi, psi), tilt_rad=tdih.GLIDE_TILT)
-            q.wind_mps = (-SERVO_WIND_MPS, 0.0, 0.0)
-            dev = 0.0
-            for _ in range(250):
-                q.step([float(u), float(u)], tdih.GLIDE_TILT)
-                dev = max(dev, abs(math.degrees(q.output().flap_rad[0]) - phi_deg))
-            blown[round(float(u), 2)] = math.degrees(q.output().flap_rad[0]) - phi_deg
-            if dev < 0.5:
-                held = float(u)
-                break
-        print(f'  phi {phi_deg:+5.0f} deg: command 0 -> blown back {blown[0.0]:+.1f} deg; holds from '
-              + (f'{held:.2f}' if held is not None else 'none up to 0.40'))
+    for tilt_deg in (25.0, 40.0, 50.0):
+        for phi_deg in (-20.0, 0.0, 20.0):
+            psi = math.asin(D(phi_deg) / amp2)
+            res = []
+            for fl in (mp.static_load_friction, 0.0):
+                tilt = (D(tilt_deg), D(tilt_deg))
+                q = make_plant({'motor.static_load_friction': fl}, crank_rad=(psi, psi))
+                n = int(round(tdih.WIND_RAMP_S / q.dt_s))
+                for i in range(n):
+                    q.wind_mps = (-SERVO_WIND_MPS * (i + 1) / n, 0.0, 0.0)
+                    q.step([0.0, 0.0], tilt)
+                q.run(300, [0.0, 0.0], tilt)
+                res.append((q.crank_load(0), math.degrees(q.output().flap_rad[0]) - phi_deg))
+            (c, dev), (_, dev0) = res
+            print(f'{tilt_deg:6.0f} {phi_deg:+5.0f} {1e3 * c["aero_drag"]:7.2f} {1e3 * c["aero_lift"]:7.2f} '
+                  f'{1e3 * c["aero_rotational"]:6.2f} {1e3 * c["aero_added_mass"]:6.2f} {1e3 * c["gravity"]:6.2f} '
+                  f'{1e3 * c["pitch_coupling"]:6.2f} {1e3 * c["wing"]:7.2f} {1e3 * c["stiction_limit"]:6.2f} '
+                  f'{abs(c["hold"]) / c["stiction_limit"]:6.2f} | {dev:+6.1f}° {dev0:+14.1f}°')
 
     # Tuning scan of the paper's controller on the same steps (no wind): gain, command limit, and
     # two ESC set-ups (minimum command outside the deadzone; braking instead of coasting inside it).
