@@ -423,7 +423,8 @@ def main(argv=None):
     a.sim_node_s = 3.0 if q else 10.0
     if a.smoke:
         q = a.quick = True
-        a.pings, a.window_s, a.flood_rates, a.chain_rates = 50, 0.5, [2000], []
+        # windows long enough that a loaded CI machine still matches some commands in each
+        a.pings, a.window_s, a.flood_rates, a.chain_rates = 50, 1.5, [2000], []
         a.warmup_s, a.graph_settle_s, a.graph_window_s, a.sim_node_s = 3.0, 2.0, 1.0, 2.0
     only = set(a.only.split(','))
     NICE[0] = a.nice
