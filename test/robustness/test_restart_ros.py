@@ -69,9 +69,19 @@ def sim_wait(probe, seconds):
     wait_for(lambda: probe.now() >= t_end, 60 + 10 * seconds, what=f'{seconds} s of simulated time')
 
 
-def hover(probe, client):
-    wait_for(lambda: request(client, FlightMode.HOVER).accepted, 40, what='HOVER accepted')
-    wait_for(lambda: probe.last('mode') == (FlightMode.HOVER, FlightMode.HOVER), 60, what='HOVER reported')
+def hover(probe, client, attempts=3):
+    """Take off into HOVER. A take-off whose PLL does not lock by its deadline goes back to
+    IDLE (documented; seen on this loaded 2-core machine): then ask again, as an operator would."""
+    idle, steady = (FlightMode.IDLE, FlightMode.IDLE), (FlightMode.HOVER, FlightMode.HOVER)
+    for k in range(attempts):
+        wait_for(lambda: request(client, FlightMode.HOVER).accepted, 40, what='HOVER accepted')
+        wait_for(lambda: probe.last('mode') != idle, 30, what='the take-off under way')
+        wait_for(lambda: probe.last('mode') in (idle, steady), 60, what='HOVER or IDLE')
+        if probe.last('mode') == steady:
+            break
+        print(f'take-off {k + 1} aborted (no PLL lock by the deadline); asking again')
+    else:
+        pytest.fail(f'no HOVER in {attempts} take-offs')
     wait_for(lambda: probe.last('sync') and probe.last('sync')[1], 60, what='wing_sync locked')
 
 
