@@ -138,24 +138,24 @@ class Client:
         self.wrench.publish(w)
 
 
-def random_wrench(rng):
-    return (rng.uniform(*THRUST_N),) + tuple(rng.uniform(-m, m) for m in MOMENT_NM)
+def random_wrench(rng, moments=MOMENT_NM):
+    return (rng.uniform(*THRUST_N),) + tuple(rng.uniform(-m, m) if m > 0 else 0.0 for m in moments)
 
 
-def drive(cl, rng, duration_s, status_every_s=30.0):
+def drive(cl, rng, duration_s, moments=MOMENT_NM, status_every_s=30.0):
     """Send the random schedule for `duration_s` of simulated time; returns the counts."""
     sent = Counter()
     requests = []                        # (target, mode at the request, accepted, reason)
     unanswered = 0
     t0 = cl.t
     next_wrench, next_target, next_mode, next_dihedral = t0, t0, t0 + 1.0, t0
-    target = random_wrench(rng)
+    target = random_wrench(rng, moments)
     fut = None
     last_status = time.monotonic()
     while cl.t < t0 + duration_s:
         t = cl.t
         if t >= next_target:
-            target = random_wrench(rng)
+            target = random_wrench(rng, moments)
             next_target = t + rng.uniform(0.5, 2.0)
         if t >= next_wrench:
             cl.send_wrench(target)
@@ -230,6 +230,9 @@ def main(argv=None):
     ap.add_argument('--smoke', action='store_true', help='a short run: 12 simulated seconds')
     ap.add_argument('--seed', type=int, default=0)
     ap.add_argument('--rtf', type=float, default=1.0, help="the sim's real_time_factor (default 1)")
+    ap.add_argument('--roll-nm', type=float, default=MOMENT_NM[0],
+                    help='roll demands within +-this, N m (default %(default)s; 0: none, to tell roll priority '
+                         'from other causes of a late PLL lock)')
     ap.add_argument('--json', default=None, help='also write the summary to this file')
     ap.add_argument('--keep-logs', default=None, help='copy the node logs to this folder')
     a = ap.parse_args(argv)
@@ -241,7 +244,7 @@ def main(argv=None):
     from tiltwing_common.runtime import BackgroundSpinner
 
     rng = random.Random(a.seed)
-    R = {'seed': a.seed, 'requested_sim_s': duration_s, 'real_time_factor': a.rtf, 'cores': os.cpu_count(),
+    R = {'seed': a.seed, 'requested_sim_s': duration_s, 'roll_nm': a.roll_nm, 'real_time_factor': a.rtf, 'cores': os.cpu_count(),
          'load_start': loadavg()}
     with private_domain() as domain, tempfile.TemporaryDirectory(prefix='soak_') as tmp:
         env = {'ROS_DOMAIN_ID': str(domain), 'ROS_AUTOMATIC_DISCOVERY_RANGE': 'LOCALHOST'}
@@ -277,7 +280,7 @@ def main(argv=None):
                     time.sleep(0.05)
             watcher = threading.Thread(target=watch, daemon=True)
             watcher.start()
-            sent, requests, unanswered, sim_s = drive(cl, rng, duration_s)
+            sent, requests, unanswered, sim_s = drive(cl, rng, duration_s, (a.roll_nm,) + MOMENT_NM[1:])
             stop_watch.set()
             watcher.join(timeout=1.0)
             wall_s = time.monotonic() - wall0
@@ -365,7 +368,7 @@ def print_summary(R):
     p('\n=== soak summary ===')
     p(f"seed {R['seed']}: {R['simulated_s']} s simulated in {R['wall_s']} s wall (RTF requested "
       f"{R['real_time_factor']}, achieved {R['achieved_rtf']}); {R['cores']} cores, load average "
-      f"{R['load_start']} at the start, {R['load_end']} at the end")
+      f"{R['load_start']} at the start, {R['load_end']} at the end; roll demands within +-{R['roll_nm']:g} N m")
     p('commands sent: ' + ', '.join(f'{k} {v}' for k, v in sorted(R['sent'].items())))
     s = R['set_mode']
     p(f"set_mode: {s['requests']} requests, {s['accepted']} accepted, {s['refused']} refused, "
