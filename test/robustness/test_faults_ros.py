@@ -145,7 +145,9 @@ def test_sim_node_applies_actuator_and_sensor_faults(ros_graph, tmp_path):
     # scheduled weak_motor right x0: the right wing stands still, the left one flaps
     assert max(f['left_flap'] for f in flaps) - min(f['left_flap'] for f in flaps) > 2.0
     assert max(f['right_flap'] for f in flaps) - min(f['right_flap'] for f in flaps) < 0.05
-    assert 'weak_motor.right' in injected(diag)[-1][1]
+    # /diagnostics goes out once a wall second: wait for the status rather than assume it came
+    wait_for(lambda: injected(diag) and 'weak_motor.right' in injected(diag)[-1][1], 20,
+             what='the injected weak motor on /diagnostics')
     # stuck left tilt servo: it stays at 0.3 while the right one follows the new command
     assert set_param(node, '/sim', 'fault_command', 'tilt_stuck:left').successful
     tilt.publish(Float64MultiArray(data=[-0.3, -0.3]))

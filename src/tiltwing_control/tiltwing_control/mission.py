@@ -312,6 +312,15 @@ def plot(rec: Record, phases: Sequence[PhaseLog], out: Path) -> List[Path]:
         if ax.get_legend_handles_labels()[0]:
             ax.legend(fontsize=7)
 
+    def left_right(ax, t, values, step=False, lw=0.6, names=('left', 'right')):
+        if t.size:
+            v = values.reshape(t.size, 2)
+            for k in (0, 1):
+                if step:
+                    ax.step(t, v[:, k], where='post', lw=lw, label=names[k])
+                else:
+                    ax.plot(t, v[:, k], lw=lw, label=names[k])
+
     def save(fig, name):
         path = out / name
         fig.tight_layout()
@@ -330,10 +339,7 @@ def plot(rec: Record, phases: Sequence[PhaseLog], out: Path) -> List[Path]:
     save(fig, 'mode_timeline.png')
 
     fig, axs = plt.subplots(2, 1, figsize=(9, 5), sharex=True)
-    if a['joint_t'].size:
-        flap = np.degrees(a['flap_rad'].reshape(-1, 2))
-        axs[0].plot(a['joint_t'], flap[:, 0], lw=0.5, label='left phi')
-        axs[0].plot(a['joint_t'], flap[:, 1], lw=0.5, label='right phi')
+    left_right(axs[0], a['joint_t'], np.degrees(a['flap_rad']), lw=0.5, names=('left phi', 'right phi'))
     axs[0].set_ylabel('flapping angle [deg]')
     legend(axs[0])
     if a['sync_t'].size:
@@ -347,16 +353,10 @@ def plot(rec: Record, phases: Sequence[PhaseLog], out: Path) -> List[Path]:
     save(fig, 'wings.png')
 
     fig, axs = plt.subplots(2, 1, figsize=(9, 5), sharex=True)
-    if a['motor_t'].size:
-        m = a['motor'].reshape(-1, 2)
-        axs[0].step(a['motor_t'], m[:, 0], where='post', lw=0.6, label='left')
-        axs[0].step(a['motor_t'], m[:, 1], where='post', lw=0.6, label='right')
+    left_right(axs[0], a['motor_t'], a['motor'], step=True)
     axs[0].set_ylabel('motor command [-1, 1]')
     legend(axs[0])
-    if a['tilt_cmd_t'].size:
-        tc = np.degrees(a['tilt_cmd_rad'].reshape(-1, 2))
-        axs[1].step(a['tilt_cmd_t'], tc[:, 0], where='post', label='left')
-        axs[1].step(a['tilt_cmd_t'], tc[:, 1], where='post', label='right')
+    left_right(axs[1], a['tilt_cmd_t'], np.degrees(a['tilt_cmd_rad']), step=True, lw=1.5)
     axs[1].set_ylabel('tilt command [deg]')
     axs[1].set_xlabel('sim time [s]')
     legend(axs[1])
