@@ -45,6 +45,25 @@ def test_args_params_remaps_and_conditions(tmp_path):
     assert [n.executable for n in flagged] == ['sim_node', 'aero_study']
 
 
+def test_an_including_files_value_reaches_the_included_file(tmp_path):
+    """As ros2 launch: an included file's <arg> default applies only when the configuration
+    is not already set by an including file (or the command line)."""
+    inner = write(tmp_path, 'inner.launch.xml', """<launch>
+      <arg name="real_time_factor" default="1.0"/>
+      <node pkg="tiltwing_sim" exec="sim_node" name="sim">
+        <param name="real_time_factor" value="$(var real_time_factor)"/>
+      </node>
+    </launch>""")
+    outer = write(tmp_path, 'outer.launch.xml', f"""<launch>
+      <arg name="real_time_factor" default="0.5"/>
+      <include file="{inner}"/>
+    </launch>""")
+    plain = write(tmp_path, 'plain.launch.xml', f"""<launch><include file="{inner}"/></launch>""")
+    assert launch_xml.load(outer)[0].params == {'real_time_factor': '0.5'}
+    assert launch_xml.load(outer, {'real_time_factor': '2.0'})[0].params == {'real_time_factor': '2.0'}
+    assert launch_xml.load(plain)[0].params == {'real_time_factor': '1.0'}
+
+
 @pytest.mark.parametrize('body, needle', [
     ('<node pkg="p" exec="e"><env name="A" value="1"/></node>', '<env> inside <node> is not supported'),
     ('<timer period="1"/>', 'element not supported'),

@@ -10,8 +10,8 @@
   <arg name="plant" default="sim" description="sim (tiltwing_sim) or hal (tiltwing_hal)"/>
   <arg name="out_dir" default="out/mission" description="report folder (CSV, summary, plots)"/>
   <arg name="quick" default="false" description="true: every hold shortened (the launch test)"/>
-  <arg name="real_time_factor" default="1.0"
-       description="simulated plant: simulated s per wall s (every node runs on the sim clock)"/>
+  <arg name="real_time_factor" default="0.5"
+       description="simulated plant: simulated s per wall s (every node runs on the sim clock); 0.5 keeps the glide servo's command path inside its latency margin on a 2-core machine (docs/mission.md)"/>
   <arg name="glide_airspeed_mps" default="6.0"
        description="free stream of the glide phase (the paper's fan: 6 m/s), set on the sim's wind_mps; 0: still air"/>
   <include file="$(find-pkg-share tiltwing_control)/launch/flight.launch.xml">

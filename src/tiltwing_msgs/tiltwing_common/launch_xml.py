@@ -148,7 +148,9 @@ def _walk(el: ET.Element, ctx: _Context, nodes: List[NodeAction], path: Path, gi
         where = f'{path.name}: <{child.tag}>'
         if child.tag == 'arg':
             name = child.attrib['name']
-            if name not in given:
+            # As ros2 launch's DeclareLaunchArgument: the default applies only when the
+            # configuration is not set yet (given here, or by an including file).
+            if name not in given and name not in ctx.vars:
                 if 'default' not in child.attrib:
                     raise LaunchError(f'{where}: argument {name!r} has no default and was not given')
                 ctx.vars[name] = ctx.subst(child.attrib['default'], where)
