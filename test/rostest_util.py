@@ -1,4 +1,5 @@
 """Helpers for tests that run ROS node processes (imported by conftest and tests)."""
+import threading
 import time
 from pathlib import Path
 
@@ -14,6 +15,34 @@ def wait_for(predicate, timeout_s: float, poll_s: float = 0.05, what: str = 'con
             return value
         time.sleep(poll_s)
     pytest.fail(f'timed out after {timeout_s:.0f} s waiting for {what}')
+
+
+class WrenchStream:
+    """Keep publishing one control/wrench_command demand (force_z N, torque N m) every period_s,
+    as a flight controller would, so the mode manager's wrench timeout never fires."""
+
+    def __init__(self, publisher, force_z_n: float = 0.30, torque_nm=(0.0, 0.0, 0.0), period_s: float = 0.02):
+        self.pub, self.force_z_n, self.torque_nm, self.period_s = publisher, force_z_n, torque_nm, period_s
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._run, daemon=True)
+
+    def _run(self):
+        from geometry_msgs.msg import WrenchStamped
+        while not self._stop.is_set():
+            w = WrenchStamped()
+            w.header.frame_id = 'base_link'
+            w.wrench.force.z = self.force_z_n
+            w.wrench.torque.x, w.wrench.torque.y, w.wrench.torque.z = self.torque_nm
+            self.pub.publish(w)
+            time.sleep(self.period_s)
+
+    def start(self) -> 'WrenchStream':
+        self._thread.start()
+        return self
+
+    def stop(self):
+        self._stop.set()
+        self._thread.join(timeout=2.0)
 
 
 class RosGraph:

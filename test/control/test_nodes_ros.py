@@ -10,7 +10,7 @@ import time
 
 import pytest
 
-from rostest_util import wait_for
+from rostest_util import WrenchStream, wait_for
 
 pytestmark = pytest.mark.ros
 
@@ -74,17 +74,7 @@ def test_modes_sync_and_glide_over_dds(ros_graph, ns):
     dihedral_pub = node.create_publisher(Float64MultiArray, prefix + 'glide/dihedral_command', qos.COMMAND)
     client = node.create_client(SetMode, prefix + 'mode_manager/set_mode')
     g.spin()
-    stop = threading.Event()
-
-    def demand():
-        while not stop.is_set():
-            w = WrenchStamped()
-            w.header.frame_id = 'base_link'
-            w.wrench.force.z = 0.30
-            wrench_pub.publish(w)
-            time.sleep(0.02)
-    th = threading.Thread(target=demand, daemon=True)
-    th.start()
+    stream = WrenchStream(wrench_pub).start()
     try:
         wait(lambda: mode.msg is not None and mode.msg.mode == FlightMode.IDLE, 30.0, 'flight_mode IDLE (latched)')
         r = call(node, client, 7)
@@ -121,8 +111,7 @@ def test_modes_sync_and_glide_over_dds(ros_graph, ns):
         assert r.accepted
         wait(lambda: mode.msg.mode == FlightMode.IDLE, 30.0, 'IDLE')
     finally:
-        stop.set()
-        th.join(timeout=2.0)
+        stream.stop()
     codes = g.stop_processes()
     for label in ('wing_sync', 'mode_manager', 'dihedral_servo'):
         assert codes.get(label) in (0, -2, 130, None), (label, codes, g.output(label))
@@ -147,17 +136,8 @@ def test_stale_sync_status_in_hover_is_reported_and_handled(ros_graph):
     wrench_pub = node.create_publisher(WrenchStamped, 'control/wrench_command', qos.COMMAND)
     client = node.create_client(SetMode, 'mode_manager/set_mode')
     g.spin()
-    stop = threading.Event()
-
-    def demand():       # a pitch demand: symmetric tilt while the inputs are good
-        while not stop.is_set():
-            w = WrenchStamped()
-            w.wrench.force.z = 0.30
-            w.wrench.torque.y = 0.004
-            wrench_pub.publish(w)
-            time.sleep(0.02)
-    th = threading.Thread(target=demand, daemon=True)
-    th.start()
+    # a pitch demand: symmetric tilt while the inputs are good
+    stream = WrenchStream(wrench_pub, torque_nm=(0.0, 0.004, 0.0)).start()
     try:
         wait(lambda: mode.msg is not None, 30.0, 'flight_mode')
         wait(lambda: call(node, client, FlightMode.HOVER).accepted, 30.0, 'HOVER accepted')
@@ -172,8 +152,7 @@ def test_stale_sync_status_in_hover_is_reported_and_handled(ros_graph):
         wait(lambda: max(abs(v) for v in tilt.msg.data) < 1e-6, 30.0, 'tilts back at the hover trim')
         assert mode.msg.mode == FlightMode.HOVER
     finally:
-        stop.set()
-        th.join(timeout=2.0)
+        stream.stop()
     g.stop_processes()
 
 

@@ -6,13 +6,11 @@ The simulated graph from its launch file (sim + control stack), HOVER on the rig
 comes in through sim_node's `fault_command` parameter, as a user would inject it.
 """
 import re
-import threading
-import time
 
 import pytest
 
 from robustness.robust_util import Recorder, to_msg_value
-from rostest_util import wait_for
+from rostest_util import WrenchStream, wait_for
 
 pytestmark = pytest.mark.ros
 
@@ -58,17 +56,7 @@ def test_dropout_unlocks_the_pll_and_it_relocks_after(ros_graph):
     wrench = node.create_publisher(WrenchStamped, 'control/wrench_command', qos.COMMAND)
     set_mode = node.create_client(SetMode, 'mode_manager/set_mode')
     g.spin()
-    stop = threading.Event()
-
-    def demand():
-        while not stop.is_set():
-            w = WrenchStamped()
-            w.header.frame_id = 'base_link'
-            w.wrench.force.z = 0.30
-            wrench.publish(w)
-            time.sleep(0.02)
-    th = threading.Thread(target=demand, daemon=True)
-    th.start()
+    stream = WrenchStream(wrench).start()
     try:
         assert set_mode.wait_for_service(timeout_sec=30.0)
 
@@ -104,8 +92,7 @@ def test_dropout_unlocks_the_pll_and_it_relocks_after(ros_graph):
         # the injected-fault status ends when the dropout does
         wait_for(lambda: injected(diag) and not injected(diag)[-1][1], 20, what='the injected-fault status cleared')
     finally:
-        stop.set()
-        th.join(timeout=2.0)
+        stream.stop()
     for p in g.group.procs:
         assert p.returncode is None, (p.label, p.output()[-2000:])
     assert "fault_command 'dropout:left/1.0': injected dropout left" in g.output('sim')
