@@ -408,8 +408,8 @@ def main(argv=None):
                          'flight computer would run its graph; needs root)')
     ap.add_argument('--raw-dir', default='', help='keep the raw records and logs here (default: a temporary folder)')
     ap.add_argument('--variants', default='auto',
-                    help="chain variants: 'auto' (as built; wing_sync's timer-only design if it has PUBLISH_ON_SAMPLE; "
-                         "both nodes on rclpy's EventsExecutor) or 'default' (as built only)")
+                    help="chain variants: 'auto' (as built, on the EventsExecutor; the timer-only design on the "
+                         "SingleThreadedExecutor; as built on the SingleThreadedExecutor) or 'default' (as built only)")
     a = ap.parse_args(argv)
     q = a.quick
     a.pings = 300 if q else 2000
@@ -455,9 +455,9 @@ def main(argv=None):
             if a.variants == 'auto':
                 from tiltwing_control.wing_sync_node import WingSyncNode
                 if hasattr(WingSyncNode, 'PUBLISH_ON_SAMPLE'):
-                    variants.append(('timer', {'wing_sync': ['--timer-design'], 'mode_manager': ['--timer-design']}))
-                variants.append(('events-executor', {'wing_sync': ['--executor', 'events'],
-                                                     'mode_manager': ['--executor', 'events']}))
+                    variants.append(('timer', {n: ['--timer-design', '--executor', 'single']
+                                               for n in ('wing_sync', 'mode_manager')}))
+                variants.append(('single-executor', {n: ['--executor', 'single'] for n in ('wing_sync', 'mode_manager')}))
             R['chain'] = {}
             for label, extra in variants:
                 R['chain'][label] = bench_chain(a, group_factory, tmp, label, extra, profile=a.profile)

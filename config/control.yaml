@@ -40,6 +40,7 @@
     sync.trim_max_locked: 0.08                               # differential trim bound once locked, throttle per wing
     sync.integral_mode: relative                             # mismatch integral: 'relative' (scales with throttle) or 'absolute'
     sync.integral_zone_rad: 0.3490658503988659               # 20 deg; integrate the phase error only below this, rad
+    sync.integral_steady_hz: 0.1                             # ... or while the frequency difference of the wings is below this (a steady error: a motor mismatch), Hz
     sync.lock_threshold_rad: 0.10471975511965978             # 6 deg; locked below this phase error (after the dwell), rad
     sync.unlock_threshold_rad: 0.3490658503988659            # 20 deg; unlocked above this phase error, rad
     sync.lock_dwell_cycles: 1.0                              # cycles below the lock threshold before locked
@@ -55,6 +56,11 @@
     sync.split_cycle_max_amplitude: 0.3                      # throttle
     sync.motor_min: 0.0                                      # lowest motor command while flapping
     sync.motor_max: 1.0                                      # highest motor command
+    health.weak_motor_fraction: 0.15                         # learnt mismatch trim beyond this fraction of the mean demand: weak motor reported
+    health.weak_motor_clear_fraction: 0.1                    # a reported weak motor clears below this fraction
+    health.weak_motor_window_s: 1.0                          # the fraction must hold this long to report (and to clear), s
+    health.acquire_warn_s: 2.0                               # enabled and not locked for this long: diagnostics WARN, s
+    health.min_demand: 0.05                                  # the mismatch is not judged below this mean motor demand
 /**/mode_manager:
   ros__parameters:
     control_rate_hz: 100.0

@@ -10,9 +10,9 @@ process records the same commands on arrival; perf_suite aligns the two by order
 content. The overhead is a time_ns() and a list append per message.
 
     traced_node.py wing_sync|mode_manager --trace OUT.json [--profile OUT.prof] [--timer-design]
-                   [--executor events] --ros-args ...
+                   [--executor single|events] --ros-args ...
 
---timer-design turns wing_sync's PUBLISH_ON_SAMPLE and mode_manager's MIX_ON_WRENCH off
+--timer-design (with --executor single, the design before this suite) turns wing_sync's PUBLISH_ON_SAMPLE and mode_manager's MIX_ON_WRENCH off
 (commands from their timers only: the design before the event-driven publishing), for the
 before/after rows.
 
@@ -98,35 +98,6 @@ def traced_mode_manager():
     return TracedModeManager
 
 
-def run_events(factory, args) -> int:
-    """run_node with rclpy.experimental.EventsExecutor. Its spin() never returns to Python
-    (signals are not handled, the process has to be killed), so it is driven by spin_once
-    with a timeout, and SIGINT/SIGTERM end the loop."""
-    import signal
-    import threading
-
-    import rclpy
-    from rclpy.experimental import EventsExecutor
-    from rclpy.signals import SignalHandlerOptions
-    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
-    stop = threading.Event()
-    signal.signal(signal.SIGINT, lambda *_: stop.set())
-    signal.signal(signal.SIGTERM, lambda *_: stop.set())
-    ex = EventsExecutor()
-    node = factory()
-    ex.add_node(node)
-    try:
-        while not stop.is_set():
-            ex.spin_once(timeout_sec=0.1)
-    finally:
-        signal.signal(signal.SIGINT, signal.SIG_IGN)
-        ex.shutdown()
-        node.close()
-        node.destroy_node()
-        rclpy.try_shutdown()
-    return 0
-
-
 FACTORIES = {'wing_sync': traced_wing_sync, 'mode_manager': traced_mode_manager}
 
 
@@ -136,24 +107,22 @@ def main():
     ap.add_argument('--trace', required=True)
     ap.add_argument('--profile', default='', help='also write a cProfile of the whole process here')
     ap.add_argument('--timer-design', action='store_true', help='commands from the node timers only')
-    ap.add_argument('--executor', choices=('single', 'events'), default='single',
-                    help="'events': rclpy.experimental.EventsExecutor (C++ event queue) instead of run_node's "
-                         "SingleThreadedExecutor")
+    ap.add_argument('--executor', choices=('single', 'events'), default=None,
+                    help="run_node's executor (default: as run_node picks it, $TILTWING_EXECUTOR or events); "
+                         "'single' is the SingleThreadedExecutor, for the before rows")
     a, rest = ap.parse_known_args()
     os.environ['TILTWING_BENCH_TRACE'] = a.trace
     from tiltwing_common.runtime import run_node
     cls = FACTORIES[a.node]()
     if a.timer_design:      # both nodes: the design before the event-driven publishing
         cls.PUBLISH_ON_SAMPLE = cls.MIX_ON_WRENCH = False
-    if a.executor == 'events':
-        return run_events(cls, [sys.argv[0]] + rest)
     if not a.profile:
-        return run_node(cls, [sys.argv[0]] + rest)
+        return run_node(cls, [sys.argv[0]] + rest, executor=a.executor)
     import cProfile
     prof = cProfile.Profile()
     prof.enable()
     try:
-        return run_node(cls, [sys.argv[0]] + rest)
+        return run_node(cls, [sys.argv[0]] + rest, executor=a.executor)
     finally:
         prof.disable()
         prof.dump_stats(a.profile)

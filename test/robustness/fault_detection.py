@@ -16,11 +16,13 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from tiltwing_control.pll import EstimatorConfig, PhaseEstimator, SyncConfig, WingSynchroniser  # noqa: E402
+from tiltwing_control.sync_health import ERROR, SyncHealthMonitor  # noqa: E402
 from tiltwing_sim.faults import FaultInjector  # noqa: E402
 
 from control.sim_harness import make_plant  # noqa: E402
 
 T_ON_S = 4.0
+HEALTH_RATE_HZ = 50.0      # wing_sync's status_rate_hz: the health monitor runs there
 THROTTLE = 0.8
 
 
@@ -73,7 +75,11 @@ def run(fault: str, after_s: float = 2.0, sample_rate_hz: float = 500.0, seed: i
     onset (s after onset, None if never), 'unlocked_s': same for the lock flag,
     'relocked_s': time after the fault's end until locked again (None if not within the run),
     'max_true_error_rad': worst true crank phase error after the onset,
-    'locked_at_end': the lock flag at the end of the run}
+    'locked_at_end': the lock flag at the end of the run,
+    'error_s': first wing_sync health ERROR (a wing without an estimate) after the onset,
+    'weak_s' / 'weak_side': when and which weak motor the health monitor reported (None / '')}
+
+    The health monitor runs at wing_sync's status rate (HEALTH_RATE_HZ), as in the node.
     """
     plant, est, sync, cmd, locked = _locked_rig(sample_rate_hz)
     every = max(1, round(1.0 / (sample_rate_hz * plant.dt_s)))
@@ -85,8 +91,11 @@ def run(fault: str, after_s: float = 2.0, sample_rate_hz: float = 500.0, seed: i
     f = inj.faults[0]
     end_s = f.start_s + f.duration_s if f.duration_s > 0 else None
     res = {'locked_before': locked, 'invalid_s': None, 'unlocked_s': None, 'relocked_s': None,
-           'max_true_error_rad': 0.0, 'locked_at_end': False}
+           'max_true_error_rad': 0.0, 'locked_at_end': False, 'error_s': None, 'weak_s': None, 'weak_side': ''}
     t_on = plant.time_s
+    health = SyncHealthMonitor()
+    every_health = max(1, round(sample_rate_hz / HEALTH_RATE_HZ))
+    n_sample = 0
     for i in range(int(round(after_s / plant.dt_s))):
         plant.step(inj.apply_motor(cmd, plant.time_s), inj.apply_tilt((0.0, 0.0), plant.time_s, plant.dt_s))
         if (i + 1) % every:
@@ -105,6 +114,13 @@ def run(fault: str, after_s: float = 2.0, sample_rate_hz: float = 500.0, seed: i
         st = sync.update(t, el, er, [THROTTLE, THROTTLE], enabled=True)
         cmd = list(st.motor)
         dt_on = t - t_on
+        n_sample += 1
+        if n_sample % every_health == 0:
+            h = health.update(t, True, el.valid, er.valid, st.locked, st.state, st.trim, st.mismatch_trim, st.mean_demand)
+            if res['error_s'] is None and h.level == ERROR:
+                res['error_s'] = dt_on
+            if res['weak_s'] is None and h.weak_motor:
+                res['weak_s'], res['weak_side'] = dt_on, h.weak_motor
         err = abs((out.crank_rad[0] - out.crank_rad[1] + math.pi) % (2 * math.pi) - math.pi)
         res['max_true_error_rad'] = max(res['max_true_error_rad'], err)
         if res['invalid_s'] is None and not el.valid:
@@ -132,7 +148,7 @@ def main():
           f'+ {", ".join(f"{d * 1e3:.0f}" for d in ONSET_DELAYS_S)} ms (one cycle of onsets), 2 s after it')
     print('ranges over the onsets (min-max); "-": never; n/N: how many onsets')
     print(f"{'fault':24s} {'estimate invalid':>18s} {'PLL unlocked':>18s} {'relocked after end':>20s} "
-          f"{'locked at end':>14s} {'worst true phase error':>23s}")
+          f"{'locked at end':>14s} {'worst true phase error':>23s} {'health ERROR':>14s} {'weak motor reported':>22s}")
 
     def span(vals, scale=1e3, unit='ms'):
         got = [v for v in vals if v is not None]
@@ -146,7 +162,9 @@ def main():
         ends = sum(r['locked_at_end'] for r in rs)
         print(f"{f:24s} {span([r['invalid_s'] for r in rs]):>18s} {span([r['unlocked_s'] for r in rs]):>18s} "
               f"{span([r['relocked_s'] for r in rs]):>20s} {f'{ends}/{len(rs)}':>14s} "
-              f"{span([r['max_true_error_rad'] for r in rs], 180 / math.pi, 'deg'):>23s}")
+              f"{span([r['max_true_error_rad'] for r in rs], 180 / math.pi, 'deg'):>23s} "
+              f"{span([r['error_s'] for r in rs]):>14s} "
+              f"{(span([r['weak_s'] for r in rs]) + ' ' + ','.join(sorted({r['weak_side'] for r in rs if r['weak_side']}))).strip():>22s}")
 
 
 if __name__ == '__main__':

@@ -27,3 +27,24 @@ def test_a_frozen_sensor_is_not_trusted():
     r = run('freeze:left/0.5')
     assert r['invalid_s'] is not None and r['invalid_s'] <= 0.15, r
     assert r['max_true_error_rad'] < 1.57, r
+
+
+@pytest.mark.parametrize('fault', ['dropout:left/0.5', 'freeze:left/0.5', 'noise:left:0.5/0.5'])
+def test_wing_sync_health_names_the_missing_wing(fault):
+    r = run(fault)
+    # the health monitor runs at the 50 Hz status rate: one status period after the PLL
+    assert r['error_s'] is not None and r['error_s'] <= r['invalid_s'] + 0.03, r
+
+
+@pytest.mark.parametrize('scale', [0.7, 0.5])
+def test_a_weak_motor_is_reported_and_the_trim_holds_what_it_can(scale):
+    r = run(f'weak_motor:left:{scale}', after_s=3.0)
+    assert r['weak_side'] == 'left' and r['weak_s'] <= 2.0, r
+    if scale == 0.7:
+        # the learnt mismatch trim compensates a 30 % weaker motor at throttle 0.8: locked again
+        assert r['locked_at_end'], r
+
+
+def test_a_few_per_cent_weaker_motor_is_absorbed_not_reported():
+    r = run('weak_motor:left:0.9', after_s=3.0)
+    assert r['weak_side'] == '' and r['locked_at_end'], r

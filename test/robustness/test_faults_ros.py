@@ -45,6 +45,17 @@ def injected(diag):
     return out
 
 
+def sync_health(diag):
+    """[(stamp, level, message, values)] of wing_sync's own /diagnostics status."""
+    out = []
+    for arr in diag.snapshot():
+        for s in arr.status:
+            if s.name == 'wing_sync':
+                out.append((stamp_s(arr.header), s.level[0] if isinstance(s.level, bytes) else s.level,
+                            s.message, {kv.key: kv.value for kv in s.values}))
+    return out
+
+
 def test_dropout_unlocks_the_pll_and_it_relocks_after(ros_graph):
     g = ros_graph
     g.launch('tiltwing_control', 'flight.launch.xml', plant='sim')
@@ -80,6 +91,11 @@ def test_dropout_unlocks_the_pll_and_it_relocks_after(ros_graph):
                                                 and stamp_s(m.header) >= t_on), None), 20,
                                   what='wing_sync/status unlocked after the dropout')
         detect_s = stamp_s(first_unlocked.header) - t_on
+        # wing_sync says which wing it lost, on /diagnostics, at once (not only at 1 Hz)
+        err = wait_for(lambda: next((h for h in sync_health(diag) if h[0] >= t_on and h[1] == 2), None), 20,
+                       what='wing_sync diagnostics ERROR')
+        assert 'left wing' in err[2] and err[3]['left_estimate_valid'] == 'False', err
+        assert err[0] - t_on <= 1.0, err
         # ... and locks again once samples are back (the dropout lasted 1 s)
         relocked = wait_for(lambda: next((m for m in sync.snapshot() if m.locked
                                           and stamp_s(m.header) > t_on + 1.0), None), 60,
@@ -161,3 +177,47 @@ def test_sim_node_applies_actuator_and_sensor_faults(ros_graph, tmp_path):
     assert {'left_flap', 'right_flap'} <= set(last) and last['left_tilt'] == pytest.approx(-0.3, abs=0.02)
     wait_for(lambda: injected(diag) and not injected(diag)[-1][1], 10, what='no injected fault reported')
     assert ros_graph.group.procs[0].returncode is None
+
+
+def test_a_weak_motor_is_reported_by_wing_sync_and_the_lock_holds(ros_graph):
+    """weak_motor:left:0.7 in HOVER on the rig: wing_sync's health names the left motor, and
+    its learnt mismatch trim holds the lock while the fault lasts."""
+    g = ros_graph
+    g.launch('tiltwing_control', 'flight.launch.xml', plant='sim')
+    node = g.node('weak_client')
+    sync, diag = Recorder(), Recorder()
+    node.create_subscription(WingSync, 'wing_sync/status', sync, qos.STATUS)
+    node.create_subscription(DiagnosticArray, '/diagnostics', diag, 50)
+    wrench = node.create_publisher(WrenchStamped, 'control/wrench_command', qos.COMMAND)
+    set_mode = node.create_client(SetMode, 'mode_manager/set_mode')
+    g.spin()
+    stream = WrenchStream(wrench).start()
+    try:
+        assert set_mode.wait_for_service(timeout_sec=30.0)
+
+        def hover():
+            fut = set_mode.call_async(SetMode.Request(mode=FlightMode.HOVER))
+            wait_for(fut.done, 10, what='set_mode')
+            return fut.result().accepted
+        wait_for(hover, 40, what='HOVER accepted')
+        wait_for(lambda: sync.snapshot() and sync.snapshot()[-1].locked, 60, what='wing_sync locked')
+        assert all(h[3]['weak_motor'] == 'none' for h in sync_health(diag)), sync_health(diag)
+        assert set_param(node, '/sim', 'fault_command', 'weak_motor:left:0.7').successful
+        truth = wait_for(lambda: [d for _, d in injected(diag) if 'weak_motor.left' in d], 20,
+                         what='the sim reporting the weak motor')
+        t_on = float(re.search(r'from t=([0-9.]+) s', truth[0]['weak_motor.left']).group(1))
+        warn = wait_for(lambda: next((h for h in sync_health(diag) if h[0] >= t_on and h[3]['weak_motor'] == 'left'),
+                                     None), 60, what='wing_sync reporting the weak left motor')
+        assert warn[1] == 1 and 'weak motor: left' in warn[2], warn
+        # locked again (and staying so for a second) with the fault still on
+        def locked_for_1s():
+            ms = [m for m in sync.snapshot() if stamp_s(m.header) > warn[0]]
+            return ms and stamp_s(ms[-1].header) - stamp_s(ms[0].header) >= 1.0 and all(m.locked for m in ms[-50:])
+        wait_for(locked_for_1s, 60, what='the lock held with the weak motor')
+        print(f'\nweak_motor:left:0.7 at t={t_on:.2f} s: reported {warn[0] - t_on:.2f} s later ({warn[2]}), '
+              f'trim {warn[3]["trim"]}')
+    finally:
+        stream.stop()
+    for p in g.group.procs:
+        assert p.returncode is None, (p.label, p.output()[-2000:])
+    assert 'weak motor: left' in g.output('wing_sync')

@@ -19,6 +19,7 @@ from .dihedral import DihedralServoConfig
 from .mixers import (GlideAeroModel, Geometry, MixerConfig, ModePriorities, PolynomialUnitModel)
 from .modes import ModeConfig
 from .pll import EstimatorConfig, SyncConfig
+from .sync_health import SyncHealthConfig
 
 PI = math.pi
 
@@ -65,7 +66,7 @@ def _r(name, target, fld, desc, lo=None, hi=None, choices=None):
 
 
 # ----------------------------------------------------------------------------- wing_sync
-WING_SYNC_CLASSES = {'estimator': EstimatorConfig, 'sync': SyncConfig}
+WING_SYNC_CLASSES = {'estimator': EstimatorConfig, 'sync': SyncConfig, 'health': SyncHealthConfig}
 WING_SYNC = _table([
     _r('estimator.min_frequency_hz', 'estimator', 'min_frequency_hz', 'lowest flapping frequency tracked, Hz', 0.1, 100.0),
     _r('estimator.max_frequency_hz', 'estimator', 'max_frequency_hz', 'highest flapping frequency tracked, Hz', 0.1, 200.0),
@@ -97,6 +98,7 @@ WING_SYNC = _table([
     _r('sync.trim_max_locked', 'sync', 'trim_max_locked', 'differential trim bound once locked, throttle per wing', 0.0, 1.0),
     _r('sync.integral_mode', 'sync', 'integral_mode', "mismatch integral: 'relative' (scales with throttle) or 'absolute'", choices=('relative', 'absolute')),
     _r('sync.integral_zone_rad', 'sync', 'integral_zone_rad', 'integrate the phase error only below this, rad', 0.0, PI),
+    _r('sync.integral_steady_hz', 'sync', 'integral_steady_hz', 'outside the integral zone, integrate while the frequency difference of the wings is below this (a steady error: a motor mismatch), Hz', 0.0, 10.0),
     _r('sync.lock_threshold_rad', 'sync', 'lock_threshold_rad', 'locked below this phase error (after the dwell), rad', 0.0, PI),
     _r('sync.unlock_threshold_rad', 'sync', 'unlock_threshold_rad', 'unlocked above this phase error, rad', 0.0, PI),
     _r('sync.lock_dwell_cycles', 'sync', 'lock_dwell_cycles', 'cycles below the lock threshold before locked', 0.0, 100.0),
@@ -109,6 +111,11 @@ WING_SYNC = _table([
     _r('sync.split_cycle_max_amplitude', 'sync', 'split_cycle_max_amplitude', 'split_cycle: largest modulation amplitude, throttle', 0.0, 1.0),
     _r('sync.motor_min', 'sync', 'motor_min', 'lowest motor command while flapping', -1.0, 1.0),
     _r('sync.motor_max', 'sync', 'motor_max', 'highest motor command', -1.0, 1.0),
+    _r('health.weak_motor_fraction', 'health', 'weak_motor_fraction', 'learnt mismatch trim beyond this fraction of the mean demand: weak motor reported', 0.0, 10.0),
+    _r('health.weak_motor_clear_fraction', 'health', 'weak_motor_clear_fraction', 'a reported weak motor clears below this fraction', 0.0, 10.0),
+    _r('health.weak_motor_window_s', 'health', 'weak_motor_window_s', 'the fraction must hold this long to report (and to clear), s', 0.0, 60.0),
+    _r('health.acquire_warn_s', 'health', 'acquire_warn_s', 'enabled and not locked for this long: diagnostics WARN, s', 0.0, 600.0),
+    _r('health.min_demand', 'health', 'min_demand', 'the mismatch is not judged below this mean motor demand', 0.0, 1.0),
 ], WING_SYNC_CLASSES)
 
 # ----------------------------------------------------------------------------- mode_manager
@@ -227,6 +234,10 @@ def build(specs: Sequence[Spec], values: Dict[str, Any]) -> Dict[str, Dict[str, 
 def wing_sync_configs(values: Dict[str, Any]) -> Tuple[EstimatorConfig, SyncConfig]:
     g = build(WING_SYNC, values)
     return EstimatorConfig(**g['estimator']), SyncConfig(**g['sync'])
+
+
+def wing_sync_health_config(values: Dict[str, Any]) -> SyncHealthConfig:
+    return SyncHealthConfig(**build(WING_SYNC, values)['health'])
 
 
 def mode_manager_configs(values: Dict[str, Any]) -> Tuple[MixerConfig, ModeConfig]:

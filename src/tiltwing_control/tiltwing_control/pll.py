@@ -357,6 +357,9 @@ class SyncConfig:
     trim_max_locked: float = 0.08
     integral_mode: str = 'relative'      # 'relative': integral trim scales with the mean throttle
     integral_zone_rad: float = math.radians(20.0)   # integrate only this close to lock (no windup while slewing)
+    # ... or while the wings do not slew (|f_l - f_r| below this): an error that stays put is
+    # a mismatch the P part alone holds (a weak motor), and only the integral can remove it.
+    integral_steady_hz: float = 0.1
     # Lock detection (hysteresis): locked after |e| < lock for lock_dwell_cycles, unlocked at |e| > unlock.
     lock_threshold_rad: float = math.radians(6.0)
     unlock_threshold_rad: float = math.radians(20.0)
@@ -402,6 +405,7 @@ class SyncConfig:
         check_range('trim_max_locked', self.trim_max_locked, 0.0, self.trim_max_acquire)
         check_choice('integral_mode', self.integral_mode, ('relative', 'absolute'))
         check_range('integral_zone_rad', self.integral_zone_rad, 0.0, math.pi)
+        check_range('integral_steady_hz', self.integral_steady_hz, 0.0, 10.0)
         check_range('lock_threshold_rad', self.lock_threshold_rad, 0.0, math.pi)
         check_range('unlock_threshold_rad', self.unlock_threshold_rad, self.lock_threshold_rad, math.pi)
         check_range('lock_dwell_cycles', self.lock_dwell_cycles, 0.0, 100.0)
@@ -440,6 +444,8 @@ class SyncStatus:
     motor: Tuple[float, float]
     split_cycle_amplitude: float = 0.0   # roll modulation amplitude a applied (0: none)
     split_cycle_saturated: bool = False  # the roll demand asked for more than split_cycle_max_amplitude
+    mismatch_trim: float = 0.0           # the integral part of `trim`: the learnt motor mismatch
+    mean_demand: float = 0.0             # the mixer's mean motor demand (u_L + u_R)/2 of this step
 
 
 class WingSynchroniser:
@@ -528,15 +534,25 @@ class WingSynchroniser:
         if active and not self._roll_priority:
             kp, ki, kd = c.gains()
             derr = TWO_PI * (fl - fr)
-            trim_max = c.trim_max_locked if self._locked else c.trim_max_acquire
             p_part = kp * err + kd * derr
-            delta_unsat = p_part + self._integral_trim(mean_u)
-            delta = min(max(delta_unsat, -trim_max), trim_max)
+            i_part = self._integral_trim(mean_u)
+            delta_unsat = p_part + i_part
+            acq = c.trim_max_acquire
+            if self._locked:
+                # Once locked only the correction is held to trim_max_locked; the learnt
+                # mismatch (a weak motor) keeps the acquire bound, or a lock the trim could
+                # hold would be dropped as soon as it was reported.
+                delta = (min(max(i_part, -acq), acq)
+                         + min(max(p_part, -c.trim_max_locked), c.trim_max_locked))
+                delta = min(max(delta, -acq), acq)
+            else:
+                delta = min(max(delta_unsat, -acq), acq)
             cmd = self._apply(dem, delta)
             achieved = 0.5 * ((dem[0] - cmd[0]) + (cmd[1] - dem[1]))
             # Conditional integration: do not integrate further into a saturated trim/actuator.
-            winding = (abs(delta_unsat) > trim_max or abs(achieved - delta) > 1e-9) and err * delta_unsat > 0
-            if not winding and dt > 0.0 and abs(err) < c.integral_zone_rad:
+            winding = (abs(delta_unsat - delta) > 1e-12 or abs(achieved - delta) > 1e-9) and err * delta_unsat > 0
+            steady = abs(fl - fr) < c.integral_steady_hz
+            if not winding and dt > 0.0 and (abs(err) < c.integral_zone_rad or steady):
                 gain = ki * dt
                 if c.integral_mode == 'relative':
                     gain /= max(mean_u, 0.05)
@@ -582,7 +598,9 @@ class WingSynchroniser:
             state = 'locked'
         return SyncStatus(t, float(fl), float(fr), float(left.phase_rad), float(right.phase_rad), float(err),
                           bool(self._locked), state, float(delta), (float(cmd[0]), float(cmd[1])),
-                          float(amp), bool(amp_sat))
+                          float(amp), bool(amp_sat),
+                          float(min(max(self._integral_trim(mean_u), -c.trim_max_acquire), c.trim_max_acquire)),
+                          float(mean_u))
 
     def _apply(self, dem: np.ndarray, delta: float) -> Tuple[float, float]:
         """left - delta, right + delta; a side that saturates hands the rest to the other side."""

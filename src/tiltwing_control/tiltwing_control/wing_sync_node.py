@@ -3,15 +3,18 @@
 Subscribes ``wings/joint_states`` (sensor-data QoS; the flapping angles ``left_flap`` /
 ``right_flap``, any subset per message), ``control/motor_demand`` (the mode manager's motor
 demand ``[left, right]``) and ``control/sync_enable`` (std_msgs/Bool: trim or pass through);
-publishes ``actuators/motor_command`` (the demand trimmed to keep the wings in phase) and
-``wing_sync/status`` (tiltwing_msgs/WingSync, transient-local). With no fresh demand it
-commands nothing (the plant's own command timeout stops the motors after one zero command).
+publishes ``actuators/motor_command`` (the demand trimmed to keep the wings in phase),
+``wing_sync/status`` (tiltwing_msgs/WingSync, transient-local) and its health on
+``/diagnostics`` (`sync_health`: a wing without an angle estimate, a lost lock, a weak
+motor; at 1 Hz and at once on every change). With no fresh demand it commands nothing (the
+plant's own command timeout stops the motors after one zero command).
 """
 
 from __future__ import annotations
 
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from std_msgs.msg import Bool, Float64MultiArray
 from tiltwing_msgs.msg import WingSync
 
@@ -20,8 +23,9 @@ from tiltwing_common.checks import InputError, check_vector
 from tiltwing_common.params import ParameterError, ParamSpec, declare
 from tiltwing_common.runtime import run_node
 
-from .config import WING_SYNC, wing_sync_configs
+from .config import WING_SYNC, wing_sync_configs, wing_sync_health_config
 from .pll import PhaseEstimator, WingSynchroniser
+from .sync_health import SyncHealthMonitor
 from .ros_util import Rejections, joint_samples, now_s, param_specs, stamp_s
 from .validation import wrap_pi
 
@@ -53,11 +57,16 @@ class WingSyncNode(Node):
         self.p = declare(self, all_params(), on_change=self._on_change)
         try:
             est_cfg, sync_cfg = wing_sync_configs(self.p)
+            health_cfg = wing_sync_health_config(self.p)
         except ValueError as exc:
             raise ParameterError(f'{self.get_name()}: {exc}') from None
         self.joints = (self.p['left_joint'], self.p['right_joint'])
         self.est = [PhaseEstimator(est_cfg), PhaseEstimator(est_cfg)]
         self.sync = WingSynchroniser(sync_cfg)
+        self.health = SyncHealthMonitor(health_cfg)
+        self.last_health = None
+        self._diag_key = None
+        self._diag_t = None
         self.reject = Rejections(self)
         self.demand = None
         self.demand_t = None
@@ -65,11 +74,12 @@ class WingSyncNode(Node):
         self.timed_out = True
         self.last_status = None
         self._sample_commanded = False
-        self.create_subscription(JointState, 'wings/joint_states', self._on_joints, qos.SENSOR)
+        self.create_subscription(JointState, 'wings/joint_states', self._on_joints, qos.SENSOR_EVERY_SAMPLE)
         self.create_subscription(Float64MultiArray, 'control/motor_demand', self._on_demand, qos.COMMAND)
         self.create_subscription(Bool, 'control/sync_enable', self._on_enable, qos.COMMAND)
         self.pub_motor = self.create_publisher(Float64MultiArray, 'actuators/motor_command', qos.COMMAND)
         self.pub_status = self.create_publisher(WingSync, 'wing_sync/status', qos.STATUS)
+        self.pub_diag = self.create_publisher(DiagnosticArray, '/diagnostics', 10)  # absolute, as diagnostic_updater
         self.create_timer(1.0 / self.p['control_rate_hz'], self._on_timer)
         self.create_timer(1.0 / self.p['status_rate_hz'], self._status)
         kp, ki, kd = sync_cfg.gains()
@@ -79,11 +89,13 @@ class WingSyncNode(Node):
     def _on_change(self, changed):
         try:
             est_cfg, sync_cfg = wing_sync_configs({**self.p, **changed})
+            health_cfg = wing_sync_health_config({**self.p, **changed})
         except ValueError as exc:
             return str(exc)
         for e in self.est:
             e.config = est_cfg
         self.sync.config = sync_cfg
+        self.health.config = health_cfg
         return None
 
     # ------------------------------------------------------------------ inputs
@@ -158,6 +170,35 @@ class WingSyncNode(Node):
         msg.phase_error_rad = wrap_pi(el.phase_rad - er.phase_rad) if (el.valid and er.valid) else 0.0
         msg.locked = bool(self.sync.locked and self.enabled and not self.timed_out)
         self.pub_status.publish(msg)
+        self._check_health(t, el.valid, er.valid, msg.locked)
+
+    def _check_health(self, t, left_valid, right_valid, locked):
+        st = self.last_status
+        enabled = bool(self.enabled and not self.timed_out)
+        try:
+            h = self.health.update(t, enabled, left_valid, right_valid, locked,
+                                   st.state if (st is not None and enabled) else 'inactive',
+                                   st.trim if st is not None else 0.0,
+                                   st.mismatch_trim if st is not None else 0.0,
+                                   st.mean_demand if st is not None else 0.0)
+        except ValueError as exc:        # the clock went backwards: a restart of the simulation
+            self.get_logger().warning(f'health monitor reset: {exc}')
+            self.health.reset()
+            return
+        for e in h.events:
+            self.get_logger().warning(e)
+        self.last_health = h
+        key = (h.level, h.message)
+        # at 1 Hz, and at once when the level or the message changes
+        if key != self._diag_key or self._diag_t is None or t - self._diag_t >= 1.0 or t < self._diag_t:
+            self._diag_key, self._diag_t = key, t
+            d = DiagnosticStatus(name='wing_sync', hardware_id='tiltwing_control',
+                                 level=bytes([h.level]), message=h.message)
+            d.values = [KeyValue(key=k, value=v) for k, v in h.values.items()]
+            arr = DiagnosticArray()
+            arr.header.stamp = self.get_clock().now().to_msg()
+            arr.status = [d]
+            self.pub_diag.publish(arr)
 
 
 def main(args=None):

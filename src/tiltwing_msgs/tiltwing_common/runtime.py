@@ -3,16 +3,17 @@
 The PyPI rclpy build aborts a process that exits while an executor or a spin thread is
 still alive, so every node's `main()` and every client goes through these helpers.
 """
+import gc
 import os
 import signal
 import sys
 import threading
-import time
 from typing import Callable, Optional
 
 import rclpy
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
+from rclpy.signals import SignalHandlerOptions
 
 from .params import ParameterError, check_params_files
 
@@ -36,12 +37,43 @@ def localhost_by_default(environ=None) -> str:
     return env['ROS_AUTOMATIC_DISCOVERY_RANGE']
 
 
-def run_node(factory: Callable[[], Node], args: Optional[list] = None) -> int:
+#: Executors `run_node` can drive; TILTWING_EXECUTOR picks one, `events` by default.
+EXECUTORS = ('events', 'single')
+
+
+def executor_kind(kind: Optional[str] = None) -> str:
+    """`kind`, else $TILTWING_EXECUTOR, else `events`; ValueError naming the allowed ones."""
+    kind = kind or os.environ.get('TILTWING_EXECUTOR') or 'events'
+    if kind not in EXECUTORS:
+        raise ValueError(f'TILTWING_EXECUTOR={kind!r}: must be one of {", ".join(EXECUTORS)}')
+    return kind
+
+
+def make_executor(kind: Optional[str] = None):
+    """The executor a node process spins in: `events` (rclpy.experimental.EventsExecutor,
+    whose ready queue lives in C++) or `single` (rclpy's SingleThreadedExecutor, which
+    rebuilds its wait set in Python on every wake-up: about 0.27 ms per sample at 1 kHz,
+    docs/performance.md). `kind` defaults to $TILTWING_EXECUTOR, then `events`."""
+    kind = executor_kind(kind)
+    if kind == 'events':
+        from rclpy.experimental import EventsExecutor
+        return EventsExecutor()
+    return SingleThreadedExecutor()
+
+
+def run_node(factory: Callable[[], Node], args: Optional[list] = None,
+             executor: Optional[str] = None) -> int:
     """Init rclpy, build the node, spin until SIGINT/SIGTERM, shut down cleanly.
 
+    `executor` is one of EXECUTORS (default $TILTWING_EXECUTOR, then `events`). The loop is
+    `spin_once` with a 0.1 s timeout under this module's own SIGINT/SIGTERM handlers: the
+    EventsExecutor's `spin()` never returns to Python, so a node spinning in it would
+    ignore both signals. A signal therefore ends the loop within 0.1 s and the context is
+    shut down only after the executor has stopped, so no callback races the shutdown.
+
     Returns the process exit code: 0 on a clean shutdown, 2 on a parameter error (the
-    message names the key and the allowed range) or an unreadable parameter file (the
-    message names the file and, for a YAML syntax error, the line).
+    message names the key and the allowed range), an unreadable parameter file (the
+    message names the file and, for a YAML syntax error, the line) or an unknown executor.
     """
     localhost_by_default()
     reason = check_params_files(sys.argv if args is None else args)
@@ -49,44 +81,51 @@ def run_node(factory: Callable[[], Node], args: Optional[list] = None) -> int:
         print(f'error: {reason}', file=sys.stderr)
         return 2
     try:
-        rclpy.init(args=args)
+        kind = executor_kind(executor)
+    except ValueError as exc:
+        print(f'error: {exc}', file=sys.stderr)
+        return 2
+    try:
+        rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     except Exception as exc:  # noqa: BLE001 - rcl's parser errors arrive as RCLError
         print(f'error: ROS arguments refused: {exc}', file=sys.stderr)
         return 2
-    executor = SingleThreadedExecutor()
+    stop = threading.Event()
+    previous = {sig: signal.signal(sig, lambda *_: stop.set())
+                for sig in (signal.SIGINT, signal.SIGTERM)}
+    ex = make_executor(kind)
     node = None
     code = 0
     try:
         node = factory()
-        executor.add_node(node)
-        executor.spin()
+        ex.add_node(node)
+        # Everything built so far lives until exit: keep it out of the collector's scans,
+        # which otherwise stall a 1 kHz callback for milliseconds (docs/performance.md).
+        gc.collect()
+        gc.freeze()
+        while not stop.is_set() and ex.context.ok():
+            ex.spin_once(timeout_sec=0.1)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except ParameterError as exc:
         print(f'error: {exc}', file=sys.stderr)
         code = 2
     except Exception:
-        # A callback that was publishing or taking a message when Ctrl-C shut the context
-        # down fails (RCLError, RuntimeError from take_message): that is the shutdown, not a
-        # fault. The signal handler may still be shutting the context down when the error
-        # arrives, so give it a moment before deciding. Anything else is re-raised.
-        if node is None:
-            raise
-        deadline = time.monotonic() + 0.5
-        while executor.context.ok() and time.monotonic() < deadline:
-            time.sleep(0.01)
-        if executor.context.ok():
+        # Someone else shutting the context down under a running callback (a publish or a
+        # take fails with RCLError/RuntimeError) is a shutdown, not a fault.
+        if node is None or ex.context.ok():
             raise
     finally:
         # A second Ctrl-C while tearing down must not abort the shutdown half-way.
         signal.signal(signal.SIGINT, signal.SIG_IGN)
-        executor.shutdown()
+        ex.shutdown()
         if node is not None:
             close = getattr(node, 'close', None)
             if callable(close):
                 close()
             node.destroy_node()
         rclpy.try_shutdown()
+        signal.signal(signal.SIGTERM, previous[signal.SIGTERM])
     return code
 
 
