@@ -56,7 +56,7 @@
     sync.split_cycle_max_amplitude: 0.3                      # throttle
     sync.motor_min: 0.0                                      # lowest motor command while flapping
     sync.motor_max: 1.0                                      # highest motor command
-    health.weak_motor_fraction: 0.15                         # learnt mismatch trim beyond this fraction of the mean demand: weak motor reported
+    health.weak_motor_fraction: 0.15                         # differential trim beyond this fraction of the mean demand, on one side: weak motor reported
     health.weak_motor_clear_fraction: 0.1                    # a reported weak motor clears below this fraction
     health.weak_motor_window_s: 1.0                          # the fraction must hold this long to report (and to clear), s
     health.acquire_warn_s: 2.0                               # enabled and not locked for this long: diagnostics WARN, s
@@ -115,6 +115,18 @@
     modes.allow_glide_from_hover: true                       # GLIDE may be entered from HOVER
     modes.allow_glide_from_idle: false                       # GLIDE may be entered from IDLE (rig tests of the servo)
     modes.require_lock_for_directional: true                 # DIRECTIONAL needs the PLL lock
+    # Tilt-servo monitor (docs/control.md "Tilt-servo monitor"; docs/safety.md): measured tilt
+    # against a slew-limited servo model of the commands; stuck / slow -> pinned in the mixer.
+    # On the HAL the "measured" tilt is actuator_output's own setpoint: nothing to detect there.
+    tilt_monitor.enabled: true                               # compare measured tilts with the commands, pin a faulty servo
+    tilt_monitor.servo_rate_rad_per_s: 10.5                  # slew of a healthy servo (micro servo 0.1 s / 60 deg), rad/s
+    tilt_monitor.max_lag_s: 0.1                              # the feedback may lag the model by up to this, s
+    tilt_monitor.error_threshold_rad: 0.05                   # 2.9 deg; further from the model: not following, rad
+    tilt_monitor.recover_error_rad: 0.02                     # 1.1 deg; probe reached within this: follows again, rad
+    tilt_monitor.detect_time_s: 0.1                          # not following this long: stuck / slow; probe window, s
+    tilt_monitor.stuck_motion_rad: 0.01                      # moved less than this meanwhile: stuck (else slow), rad
+    tilt_monitor.probe_period_s: 1.0                         # a faulty servo is probed this often, s
+    tilt_monitor.probe_step_rad: 0.1                         # 5.7 deg; probe step toward the trim tilt, rad
 /**/dihedral_servo:
   ros__parameters:
     enabled_without_mode_manager: false

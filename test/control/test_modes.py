@@ -65,11 +65,14 @@ def test_takeoff_ramps_then_waits_for_lock():
         sig.append(st.sigma)
         assert st.mode == IDLE and st.target_mode == HOVER
         assert st.motor_owner == 'mixer' and st.sync_enabled
+        # thrust only until the lock: a moment demand must not keep the phases from locking
+        assert not st.allocate_moments and not st.degraded
     assert sig[0] == pytest.approx(0.01) and sig[49] == pytest.approx(0.5) and sig[-1] == 1.0
     st, t = run(m, t, 2.0, OK)
-    assert st.phase == 'wait_lock' and st.mode == IDLE
+    assert st.phase == 'wait_lock' and st.mode == IDLE and not st.allocate_moments
     st = m.update(t + 0.01, LOCKED)
     assert st.mode == HOVER and st.target_mode == HOVER and st.phase == 'steady'
+    assert st.allocate_moments
 
 
 def test_takeoff_times_out_to_idle():
@@ -156,6 +159,8 @@ def test_leaving_glide_spins_up_and_waits_for_lock_before_reporting_hover():
     st, t = run(m, t, t + 1.5, OK)
     assert st.mode == GLIDE and st.target_mode == HOVER and st.phase == 'wait_lock'
     assert st.motor_owner == 'mixer' and st.sync_enabled and not st.servo_enabled
+    # in the air: leaving glide keeps the moments allocated while it spins up
+    assert st.allocate_moments
     st = m.update(t + 0.01, LOCKED)
     assert st.mode == HOVER
 

@@ -19,6 +19,7 @@ from .dihedral import DihedralServoConfig
 from .mixers import (GlideAeroModel, Geometry, MixerConfig, ModePriorities, PolynomialUnitModel)
 from .modes import ModeConfig
 from .pll import EstimatorConfig, SyncConfig
+from .servo_monitor import ServoMonitorConfig
 from .sync_health import SyncHealthConfig
 
 PI = math.pi
@@ -111,7 +112,7 @@ WING_SYNC = _table([
     _r('sync.split_cycle_max_amplitude', 'sync', 'split_cycle_max_amplitude', 'split_cycle: largest modulation amplitude, throttle', 0.0, 1.0),
     _r('sync.motor_min', 'sync', 'motor_min', 'lowest motor command while flapping', -1.0, 1.0),
     _r('sync.motor_max', 'sync', 'motor_max', 'highest motor command', -1.0, 1.0),
-    _r('health.weak_motor_fraction', 'health', 'weak_motor_fraction', 'learnt mismatch trim beyond this fraction of the mean demand: weak motor reported', 0.0, 10.0),
+    _r('health.weak_motor_fraction', 'health', 'weak_motor_fraction', 'differential trim beyond this fraction of the mean demand, on one side: weak motor reported', 0.0, 10.0),
     _r('health.weak_motor_clear_fraction', 'health', 'weak_motor_clear_fraction', 'a reported weak motor clears below this fraction', 0.0, 10.0),
     _r('health.weak_motor_window_s', 'health', 'weak_motor_window_s', 'the fraction must hold this long to report (and to clear), s', 0.0, 60.0),
     _r('health.acquire_warn_s', 'health', 'acquire_warn_s', 'enabled and not locked for this long: diagnostics WARN, s', 0.0, 600.0),
@@ -120,7 +121,7 @@ WING_SYNC = _table([
 
 # ----------------------------------------------------------------------------- mode_manager
 _MIXER_CLASSES = {'geometry': Geometry, 'unit': PolynomialUnitModel, 'glide': GlideAeroModel,
-                  'mixer': MixerConfig, 'modes': ModeConfig}
+                  'mixer': MixerConfig, 'modes': ModeConfig, 'tilt_monitor': ServoMonitorConfig}
 MODE_MANAGER = _table([
     _r('geometry.d_y_m', 'geometry', 'd_y_m', 'lateral offset D_y of each unit centre, m (Table I)', 0.0, 0.5),
     _r('geometry.d_z_m', 'geometry', 'd_z_m', 'height D_z of the units above the CoM, m (Table I)', -0.5, 0.5),
@@ -166,6 +167,15 @@ MODE_MANAGER = _table([
     _r('modes.allow_glide_from_hover', 'modes', 'allow_glide_from_hover', 'GLIDE may be entered from HOVER'),
     _r('modes.allow_glide_from_idle', 'modes', 'allow_glide_from_idle', 'GLIDE may be entered from IDLE (rig tests of the servo)'),
     _r('modes.require_lock_for_directional', 'modes', 'require_lock_for_directional', 'DIRECTIONAL needs the PLL lock'),
+    _r('tilt_monitor.enabled', 'tilt_monitor', 'enabled', 'compare the measured tilts (wings/joint_states left_tilt/right_tilt) with the commands; pin a stuck or slow servo in the mixer'),
+    _r('tilt_monitor.servo_rate_rad_per_s', 'tilt_monitor', 'servo_rate_rad_per_s', 'slew of a healthy tilt servo (the model the feedback is held against), rad/s', 0.01, 1000.0),
+    _r('tilt_monitor.max_lag_s', 'tilt_monitor', 'max_lag_s', 'the tilt feedback may lag the servo model by up to this, s', 0.0, 2.0),
+    _r('tilt_monitor.error_threshold_rad', 'tilt_monitor', 'error_threshold_rad', 'a servo further than this from the model (lag envelope) is not following, rad', 1e-4, 1.0),
+    _r('tilt_monitor.recover_error_rad', 'tilt_monitor', 'recover_error_rad', 'a probed servo within this of the probe target follows again, rad (<= error_threshold_rad)', 1e-4, 1.0),
+    _r('tilt_monitor.detect_time_s', 'tilt_monitor', 'detect_time_s', 'not following for this long: stuck or slow; also the probe evaluation window, s', 0.0, 10.0),
+    _r('tilt_monitor.stuck_motion_rad', 'tilt_monitor', 'stuck_motion_rad', 'moved less than this while not following: stuck (else slow), rad', 0.0, 1.0),
+    _r('tilt_monitor.probe_period_s', 'tilt_monitor', 'probe_period_s', 'a faulty servo is probed (pin moved by probe_step_rad) this often, s', 0.01, 600.0),
+    _r('tilt_monitor.probe_step_rad', 'tilt_monitor', 'probe_step_rad', 'probe step toward the trim tilt, rad (>= recover_error_rad)', 1e-4, PI / 4),
 ], _MIXER_CLASSES)
 
 # ----------------------------------------------------------------------------- dihedral_servo
@@ -251,6 +261,11 @@ def mode_manager_configs(values: Dict[str, Any]) -> Tuple[MixerConfig, ModeConfi
     cfg = MixerConfig(geometry=Geometry(**g['geometry']), unit=PolynomialUnitModel(**g['unit']),
                       glide=GlideAeroModel(**g['glide']), **mixer)
     return cfg, ModeConfig(**g['modes'])
+
+
+def servo_monitor_config(values: Dict[str, Any]) -> ServoMonitorConfig:
+    """The mode manager's tilt-servo monitor (``tilt_monitor.*``)."""
+    return ServoMonitorConfig(**build(MODE_MANAGER, values).get('tilt_monitor', {}))
 
 
 def dihedral_servo_config(values: Dict[str, Any]) -> DihedralServoConfig:

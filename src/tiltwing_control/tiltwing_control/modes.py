@@ -368,6 +368,10 @@ class ModeMachine:
             owner, sync = ('none' if tr.mix_from in (GLIDE, IDLE) else 'mixer'), False
         else:
             owner, sync = 'mixer', flapping_target
-        # A degraded DIRECTIONAL -> HOVER blend back keeps the moments off.
+        # A degraded DIRECTIONAL -> HOVER blend back keeps the moments off. So does a take-off
+        # until the lock: a sustained moment demand (roll by differential throttle) would give
+        # roll priority over the phase loop, so the lock, and with it HOVER, would never come
+        # (the soak's aborted take-offs, docs/safety.md); the robot is still on the ground.
+        take_off = tr.origin == IDLE and tr.target == HOVER
         return ModeState(self._mode, tr.target, tr.mix_from, tr.mix_to, float(tr.sigma), tr.phase, owner,
-                         sync, False, ev, degraded=deg, allocate_moments=not deg)
+                         sync, False, ev, degraded=deg, allocate_moments=not deg and not take_off)
