@@ -21,7 +21,7 @@ GRAPH = ['dihedral_servo', 'mission', 'mode_manager', 'sim', 'wing_sync']
 
 def fly(ros_graph, out):
     procs = ros_graph.launch('tiltwing_control', 'mission.launch.xml', quick='true', out_dir=str(out),
-                             real_time_factor='0.5')
+                             real_time_factor='0.5', mcap=str(out / 'mission.mcap'))
     assert sorted(p.label for p in procs) == GRAPH
     client = next(p for p in procs if p.label == 'mission')
     wait_for(lambda: client.returncode is not None, 300.0, what='the mission to finish')
@@ -74,3 +74,23 @@ def test_mission_through_the_whole_graph(ros_graph_factory, tmp_path):
               'trajectory_attitude.png'):
         assert (tmp_path / 'run0' / p).stat().st_size > 500
     assert not math.isnan(a['take-off']['energy_proxy_u2_s'])
+    # The MCAP recording opens with an independent ROS 2 decoder and holds the run.
+    from mcap.reader import make_reader
+    from mcap_ros2.decoder import DecoderFactory
+    seen, modes, t_ns = {}, set(), []
+    with open(tmp_path / 'run0' / 'mission.mcap', 'rb') as f:
+        reader = make_reader(f, decoder_factories=[DecoderFactory()])
+        assert reader.get_header().profile == 'ros2'
+        for schema, channel, message, decoded in reader.iter_decoded_messages(log_time_order=False):
+            seen[channel.topic] = schema.name
+            t_ns.append(message.log_time)
+            if channel.topic == '/flight_mode':
+                modes.add(decoded.mode)
+    assert seen['/wings/joint_states'] == 'sensor_msgs/msg/JointState'
+    assert seen['/control/wrench_command'] == 'geometry_msgs/msg/WrenchStamped'
+    assert {'/flight_mode', '/wing_sync/status', '/actuators/motor_command', '/actuators/tilt_command',
+            '/sim/odom', '/glide/dihedral_command'} <= set(seen), sorted(seen)
+    assert {0, 1, 2, 3} <= modes
+    # stamped on the graph's (simulated) clock: the run's simulated span, not the wall's
+    span_s = (max(t_ns) - min(t_ns)) * 1e-9
+    assert 0.5 * sum(r['duration_s'] for r in a.values()) < span_s < 2.0 * sum(r['duration_s'] for r in a.values())

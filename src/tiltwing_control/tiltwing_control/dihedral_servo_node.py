@@ -66,7 +66,12 @@ class DihedralServoNode(Node):
         self.cmd = [0.0, 0.0]
         self.enabled = bool(self.p['enabled_without_mode_manager'])
         self.phases = None
-        self.create_subscription(JointState, 'wings/joint_states', self._on_joints, qos.SENSOR)
+        # The full-rate wing angles only while the servo drives the motors: taking every
+        # sample of a 1 kHz stream costs an rclpy subscriber about a quarter of a core, which
+        # a disabled servo has no use for (docs/performance.md).
+        self.sub_joints = None
+        self._tilt_known = [False, False]
+        self._subscribe_joints(self.enabled)
         self.create_subscription(Float64MultiArray, 'glide/dihedral_command', self._on_command, qos.COMMAND)
         self.create_subscription(Bool, 'glide/servo_enable', self._on_enable, qos.COMMAND)
         self.create_subscription(WingSync, 'wing_sync/status', self._on_sync, qos.STATUS)
@@ -82,6 +87,7 @@ class DihedralServoNode(Node):
             s.config = cfg
         if 'enabled_without_mode_manager' in changed:
             self.enabled = bool(changed['enabled_without_mode_manager'])
+            self._subscribe_joints(self.enabled)
         return None
 
     def _on_command(self, msg: Float64MultiArray):
@@ -93,6 +99,14 @@ class DihedralServoNode(Node):
 
     def _on_sync(self, msg: WingSync):
         self.phases = (msg.left_phase_rad, msg.right_phase_rad)
+
+    def _subscribe_joints(self, on: bool):
+        if on and self.sub_joints is None:
+            self._tilt_known = [False, False]
+            self.sub_joints = self.create_subscription(JointState, 'wings/joint_states', self._on_joints, qos.SENSOR)
+        elif not on and self.sub_joints is not None:
+            self.destroy_subscription(self.sub_joints)
+            self.sub_joints = None
 
     def _on_enable(self, msg: Bool):
         on = bool(msg.data) or bool(self.p['enabled_without_mode_manager'])
@@ -106,6 +120,7 @@ class DihedralServoNode(Node):
         if not on and self.enabled:
             self.pub.publish(Float64MultiArray(data=[0.0, 0.0]))
         self.enabled = on
+        self._subscribe_joints(on)
 
     def _setpoint(self, k):
         beta = self.tilt[k]
@@ -127,12 +142,14 @@ class DihedralServoNode(Node):
         for k, name in enumerate(TILTS):
             if name in samples:
                 self.tilt[k] = max(-PI / 2, min(PI / 2, samples[name][0]))
+                self._tilt_known[k] = True
         if not self.enabled:
             return
         t = stamp_s(msg.header, self)
         updated = False
         for k, name in enumerate(FLAPS):
-            if name not in samples:
+            # the setpoint depends on the tilt: no command before this subscription has seen it
+            if name not in samples or not self._tilt_known[k]:
                 continue
             phi, vel = samples[name]
             try:

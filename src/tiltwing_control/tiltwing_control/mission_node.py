@@ -6,8 +6,11 @@ parameter (optional), and records ``flight_mode``, ``wing_sync/status``,
 ``wings/joint_states``, ``actuators/*``, ``sim/wing_wrench/*`` and ``sim/odom``. It prints a
 progress line per phase and writes the report of ``tiltwing_control.mission`` (CSV, summary
 table, PNG plots). Times are the graph's clock (``use_sim_time`` on the simulated plant).
+``--mcap FILE`` also records every message it received and every command it sent into an
+MCAP file (``tiltwing_common.mcap_record``; ``ros2 bag info FILE``, Foxglove).
 
-    mission --out out/mission [--quick] [--glide-airspeed-mps 6] [--no-wind] [--timeout-s 600]   (plus --ros-args ...)
+    mission --out out/mission [--quick] [--glide-airspeed-mps 6] [--no-wind] [--timeout-s 600]
+            [--mcap out/mission/mission.mcap]   (plus --ros-args ...)
 
 Exit code 0 when every phase was accepted and reached its mode, 1 otherwise.
 """
@@ -46,21 +49,24 @@ def _stamp(msg) -> float:
 
 
 class MissionClient(Node):
-    def __init__(self, sim_node: str):
+    def __init__(self, sim_node: str, recorder=None):
         super().__init__('mission')
         self.rec = ms.Record()
+        self.bag = recorder
         self.lock = threading.Lock()
         self.mode = None
         self.demand = (0.0, 0.0, 0.0, 0.0)
         self.last_joint_wall = time.monotonic()
-        self.create_subscription(FlightMode, 'flight_mode', self._on_mode, qos.STATUS)
-        self.create_subscription(WingSync, 'wing_sync/status', self._on_sync, qos.STATUS)
-        self.create_subscription(JointState, 'wings/joint_states', self._on_joints, qos.SENSOR)
-        self.create_subscription(Float64MultiArray, 'actuators/motor_command', self._on_motor, qos.COMMAND)
-        self.create_subscription(Float64MultiArray, 'actuators/tilt_command', self._on_tilt, qos.COMMAND)
-        self.create_subscription(WrenchStamped, 'sim/wing_wrench/left', lambda m: self._on_wrench(0, m), qos.SENSOR)
-        self.create_subscription(WrenchStamped, 'sim/wing_wrench/right', lambda m: self._on_wrench(1, m), qos.SENSOR)
-        self.create_subscription(Odometry, 'sim/odom', self._on_odom, qos.SENSOR)
+        for mtype, topic, cb, profile in (
+                (FlightMode, 'flight_mode', self._on_mode, qos.STATUS),
+                (WingSync, 'wing_sync/status', self._on_sync, qos.STATUS),
+                (JointState, 'wings/joint_states', self._on_joints, qos.SENSOR),
+                (Float64MultiArray, 'actuators/motor_command', self._on_motor, qos.COMMAND),
+                (Float64MultiArray, 'actuators/tilt_command', self._on_tilt, qos.COMMAND),
+                (WrenchStamped, 'sim/wing_wrench/left', lambda m: self._on_wrench(0, m), qos.SENSOR),
+                (WrenchStamped, 'sim/wing_wrench/right', lambda m: self._on_wrench(1, m), qos.SENSOR),
+                (Odometry, 'sim/odom', self._on_odom, qos.SENSOR)):
+            self.create_subscription(mtype, topic, self._recorded(topic, cb), profile)
         self.pub_wrench = self.create_publisher(WrenchStamped, 'control/wrench_command', qos.COMMAND)
         self.pub_dihedral = self.create_publisher(Float64MultiArray, 'glide/dihedral_command', qos.COMMAND)
         self.set_mode = self.create_client(SetMode, 'mode_manager/set_mode')
@@ -69,6 +75,19 @@ class MissionClient(Node):
 
     def now_s(self) -> float:
         return self.get_clock().now().nanoseconds * 1e-9
+
+    def _bag(self, topic: str, msg) -> None:
+        if self.bag is not None:
+            self.bag.write(self.resolve_topic_name(topic), msg, self.get_clock().now().nanoseconds)
+
+    def _recorded(self, topic: str, cb):
+        if self.bag is None:
+            return cb
+
+        def recorded(msg):
+            self._bag(topic, msg)
+            cb(msg)
+        return recorded
 
     # ------------------------------------------------------------------ recording
     def _on_mode(self, m: FlightMode):
@@ -139,12 +158,15 @@ class MissionClient(Node):
         msg.header.frame_id = 'base_link'
         msg.wrench.force.z, msg.wrench.torque.x, msg.wrench.torque.y, msg.wrench.torque.z = (float(v) for v in w)
         self.pub_wrench.publish(msg)
+        self._bag('control/wrench_command', msg)
         with self.lock:
             self.rec.demand_t.append(self.now_s())
             self.rec.demand.append(tuple(float(v) for v in w))
 
     def send_dihedral(self, d):
-        self.pub_dihedral.publish(Float64MultiArray(data=[float(d[0]), float(d[1])]))
+        msg = Float64MultiArray(data=[float(d[0]), float(d[1])])
+        self.pub_dihedral.publish(msg)
+        self._bag('glide/dihedral_command', msg)
 
     def request_mode(self, mode: int, timeout_s: float = 10.0):
         if not self.set_mode.wait_for_service(timeout_sec=timeout_s):
@@ -237,6 +259,8 @@ def main(argv=None):
     ap.add_argument('--timeout-s', type=float, default=600.0, help='give up after this much wall time')
     ap.add_argument('--plant-timeout-s', type=float, default=30.0,
                     help='give up if the plant sends no joint state for this long (wall time)')
+    ap.add_argument('--mcap', default='none',
+                    help="also record every message received and sent into this MCAP file ('none': no recording)")
     a = ap.parse_args(remove_ros_args(argv)[1:])
     if not (math.isfinite(a.glide_airspeed_mps) and 0.0 <= a.glide_airspeed_mps <= 30.0):
         ap.error(f'--glide-airspeed-mps = {a.glide_airspeed_mps} outside the allowed range [0, 30]')
@@ -248,7 +272,11 @@ def main(argv=None):
     out = Path(a.out)
     localhost_by_default()
     rclpy.init(args=argv)
-    node = MissionClient(a.sim_node)
+    recorder = None
+    if a.mcap and a.mcap != 'none':
+        from tiltwing_common.mcap_record import McapRecorder
+        recorder = McapRecorder(a.mcap)
+    node = MissionClient(a.sim_node, recorder)
     phases, notes, error = [], [], None
     try:
         with BackgroundSpinner(node):
@@ -273,6 +301,9 @@ def main(argv=None):
             rec = node.rec.snapshot()
         node.destroy_node()
         rclpy.try_shutdown()
+        if recorder is not None:
+            recorder.close()
+            print(f'recorded {recorder.count} messages to {recorder.path}')
     code = 0
     if error:
         print(f'mission: {error}', file=sys.stderr)
