@@ -51,6 +51,11 @@ class WingSyncNode(Node):
     # keeps commands flowing without samples. False restores the timer-only design (the
     # performance suite measures both).
     PUBLISH_ON_SAMPLE = True
+    # The C++ event queue: a fifth of the SingleThreadedExecutor's overhead per sample, which
+    # the 1 kHz chain needs (docs/performance.md). Under overload it can drop reliable
+    # messages; everything this node takes is a stream the next message supersedes (motor
+    # demand and sync enable every mode-manager tick, wing angles best effort).
+    EXECUTOR = 'events'
 
     def __init__(self):
         super().__init__('wing_sync')

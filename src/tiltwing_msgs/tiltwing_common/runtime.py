@@ -37,23 +37,31 @@ def localhost_by_default(environ=None) -> str:
     return env['ROS_AUTOMATIC_DISCOVERY_RANGE']
 
 
-#: Executors `run_node` can drive; TILTWING_EXECUTOR picks one, `events` by default.
+#: Executors `run_node` can drive. A node class chooses with its `EXECUTOR` attribute
+#: (default `single`); TILTWING_EXECUTOR overrides it for every node of the process.
 EXECUTORS = ('events', 'single')
 
 
-def executor_kind(kind: Optional[str] = None) -> str:
-    """`kind`, else $TILTWING_EXECUTOR, else `events`; ValueError naming the allowed ones."""
-    kind = kind or os.environ.get('TILTWING_EXECUTOR') or 'events'
+def executor_kind(kind: Optional[str] = None, default: str = 'single') -> str:
+    """`kind`, else $TILTWING_EXECUTOR, else `default`; ValueError naming the allowed ones."""
+    kind = kind or os.environ.get('TILTWING_EXECUTOR') or default
     if kind not in EXECUTORS:
         raise ValueError(f'TILTWING_EXECUTOR={kind!r}: must be one of {", ".join(EXECUTORS)}')
     return kind
 
 
 def make_executor(kind: Optional[str] = None):
-    """The executor a node process spins in: `events` (rclpy.experimental.EventsExecutor,
-    whose ready queue lives in C++) or `single` (rclpy's SingleThreadedExecutor, which
-    rebuilds its wait set in Python on every wake-up: about 0.27 ms per sample at 1 kHz,
-    docs/performance.md). `kind` defaults to $TILTWING_EXECUTOR, then `events`."""
+    """The executor a node process spins in.
+
+    `single`: rclpy's SingleThreadedExecutor. It rebuilds its wait set in Python on every
+    wake-up (about 0.27 ms per sample at 1 kHz), but it serves every ready entity in turn,
+    so an overloaded node drops only what its QoS lets go (old sensor samples) and takes
+    every reliable command.
+    `events`: rclpy.experimental.EventsExecutor, whose ready queue lives in C++: a fraction
+    of the overhead, but measured here, a node given more work than its CPU lost a third of
+    a reliable 20 Hz command stream (docs/performance.md). Only `wing_sync`, whose inputs
+    are streams that the next message supersedes, uses it by default.
+    `kind` defaults to $TILTWING_EXECUTOR, then `single`."""
     kind = executor_kind(kind)
     if kind == 'events':
         from rclpy.experimental import EventsExecutor
@@ -65,7 +73,8 @@ def run_node(factory: Callable[[], Node], args: Optional[list] = None,
              executor: Optional[str] = None) -> int:
     """Init rclpy, build the node, spin until SIGINT/SIGTERM, shut down cleanly.
 
-    `executor` is one of EXECUTORS (default $TILTWING_EXECUTOR, then `events`). The loop is
+    `executor` is one of EXECUTORS (default $TILTWING_EXECUTOR, then the factory's
+    `EXECUTOR` attribute, then `single`; `make_executor`). The loop is
     `spin_once` with a 0.1 s timeout under this module's own SIGINT/SIGTERM handlers: the
     EventsExecutor's `spin()` never returns to Python, so a node spinning in it would
     ignore both signals. A signal therefore ends the loop within 0.1 s and the context is
@@ -81,7 +90,7 @@ def run_node(factory: Callable[[], Node], args: Optional[list] = None,
         print(f'error: {reason}', file=sys.stderr)
         return 2
     try:
-        kind = executor_kind(executor)
+        kind = executor_kind(executor, getattr(factory, 'EXECUTOR', 'single'))
     except ValueError as exc:
         print(f'error: {exc}', file=sys.stderr)
         return 2
