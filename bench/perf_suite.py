@@ -408,8 +408,9 @@ def main(argv=None):
                          'flight computer would run its graph; needs root)')
     ap.add_argument('--raw-dir', default='', help='keep the raw records and logs here (default: a temporary folder)')
     ap.add_argument('--variants', default='auto',
-                    help="chain variants: 'auto' (as built, on the EventsExecutor; the timer-only design on the "
-                         "SingleThreadedExecutor; as built on the SingleThreadedExecutor) or 'default' (as built only)")
+                    help="chain variants: 'auto' (as built: wing_sync on the EventsExecutor, mode_manager on the "
+                         "SingleThreadedExecutor; the timer-only design and as built, both on the "
+                         "SingleThreadedExecutor) or 'default' (as built only)")
     a = ap.parse_args(argv)
     q = a.quick
     a.pings = 300 if q else 2000
