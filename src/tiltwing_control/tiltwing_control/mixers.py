@@ -34,7 +34,7 @@ from __future__ import annotations
 import dataclasses
 import math
 from dataclasses import dataclass, field
-from typing import Optional, Protocol, Sequence, Tuple
+from typing import Mapping, Optional, Protocol, Sequence, Tuple
 
 import numpy as np
 from scipy.optimize import lsq_linear
@@ -509,8 +509,19 @@ class Mixer:
     def allocate(self, demand: Sequence[float], t_s: Optional[float], mode: int,
                  target_mode: Optional[int] = None, sigma: float = 0.0,
                  approach: Optional[str] = None, airspeed_mps: Optional[float] = None,
-                 dihedral_rad: Sequence[float] = (0.0, 0.0)) -> 'Allocation':
+                 dihedral_rad: Sequence[float] = (0.0, 0.0),
+                 pinned: Optional[Mapping[str, float]] = None) -> 'Allocation':
+        """Allocate ``demand`` [force_z, roll, pitch, yaw] at time ``t_s`` (None: no rate limits).
+
+        ``pinned`` maps actuator names (``ACTUATORS``, e.g. ``{'tilt_left': 0.12}``) to the value
+        a faulty actuator is known to hold (a stuck servo's measured angle): its box becomes
+        that single value (lower = upper, past the static and rate limits: it is where the
+        hardware is), so the other actuators allocate what they can in the mode's priority
+        order and the rest is ``unallocated``. The previous output, hence the rate limits of
+        the next call, starts from the pinned value.
+        """
         c = self.config
+        pins = _check_pins(pinned)
         d = check_vector('demand', demand, 4, labels=('force_z', 'roll', 'pitch', 'yaw'))
         check_range('demand[force_z]', d[0], -c.max_force_demand_n, c.max_force_demand_n)
         for i, lab in ((1, 'roll'), (2, 'pitch'), (3, 'yaw')):
@@ -550,6 +561,9 @@ class Mixer:
             rate_limited = (rlo > lo) | (rhi < hi)
             lo = np.minimum(np.maximum(lo, rlo), upper)
             hi = np.maximum(np.minimum(hi, rhi), lo)
+        for i, v in pins.items():
+            lo[i] = hi[i] = v
+            rate_limited[i] = False
         target = np.concatenate([[thrust_scale * d[0]], ref + d[1:]])
 
         # Normalisation: actuator ranges, and the axes by their authority at the trim.
@@ -581,7 +595,8 @@ class Mixer:
             unallocated[THRUST] = 0.0   # thrust is not an axis of this mode
         tol = 1e-6 * act_range
         saturated = tuple(ACTUATORS[i] for i in range(4)
-                          if (x[i] <= lower[i] + tol[i] or x[i] >= upper[i] - tol[i]) and upper[i] - lower[i] > tol[i])
+                          if (x[i] <= lower[i] + tol[i] or x[i] >= upper[i] - tol[i]) and upper[i] - lower[i] > tol[i]
+                          and i not in pins)
         limited = tuple(ACTUATORS[i] for i in range(4)
                         if rate_limited[i] and (x[i] <= lo[i] + tol[i] or x[i] >= hi[i] - tol[i]))
         self._prev = x.copy()
@@ -592,7 +607,8 @@ class Mixer:
                           unallocated=tuple(float(v) for v in unallocated),
                           reference_moment_nm=tuple(float(v) for v in ref),
                           trim=tuple(float(v) for v in trim), saturated=saturated, rate_limited=limited,
-                          mode_names=tuple(m.name for m in models), sigma=float(sigma if len(models) > 1 else 0.0))
+                          mode_names=tuple(m.name for m in models), sigma=float(sigma if len(models) > 1 else 0.0),
+                          pinned=tuple(ACTUATORS[i] for i in sorted(pins)))
 
 
 @dataclass(frozen=True)
@@ -607,6 +623,7 @@ class Allocation:
     rate_limited: Tuple[str, ...]                    # actuators held by a rate limit
     mode_names: Tuple[str, ...]
     sigma: float
+    pinned: Tuple[str, ...] = ()                     # actuators held at a given value (faulty)
 
     @property
     def actuators(self) -> np.ndarray:
@@ -631,7 +648,17 @@ def _priority_levels(weights: np.ndarray):
 def _bounded_lsq(a, b, lo, hi) -> np.ndarray:
     """BVLS, falling back to TRF when its SVD fails to converge (seen on ill-conditioned
     blends); if both fail, no change (the actuators hold) rather than an exception in a
-    control callback."""
+    control callback.
+
+    The problem is convex and the regulariser rows give `a` full column rank, so when the
+    unconstrained minimiser lies inside the box it is the bounded one: that case (most
+    allocations away from saturation) skips scipy's solver, about 10x its cost."""
+    try:
+        x = np.linalg.lstsq(a, b, rcond=None)[0]
+        if np.all(np.isfinite(x)) and np.all(x >= lo) and np.all(x <= hi):
+            return x
+    except np.linalg.LinAlgError:
+        pass
     for method in ('bvls', 'trf'):
         try:
             res = lsq_linear(a, b, bounds=(lo, hi), method=method)
@@ -669,6 +696,20 @@ def _lexicographic_step(jm, r, axis_w, levels, reg, to_trim, dlo, dhi, free):
         dx[fidx] = _bounded_lsq(a, b, dlo[fidx], dhi[fidx])
         pinned.append((lev, jm[lev] @ dx))
     return dx
+
+
+def _check_pins(pinned) -> dict:
+    """{actuator index: value} from ``{name: value}``; ValueError naming the entry."""
+    if not pinned:
+        return {}
+    out = {}
+    for name, v in pinned.items():
+        if name not in ACTUATORS:
+            raise ValueError(f'pinned[{name!r}]: not an actuator (allowed: {", ".join(ACTUATORS)})')
+        i = ACTUATORS.index(name)
+        lim = 1.0 if i in (MOTOR_LEFT, MOTOR_RIGHT) else TILT_LIMIT_RAD
+        out[i] = check_range(f'pinned[{name}]', v, -lim, lim)
+    return out
 
 
 def _check_actuators(name: str, x) -> np.ndarray:

@@ -17,6 +17,12 @@ Guards read ``wings/joint_states`` (fresh feedback of both wings, wings stopped)
 applies (``modes.py``: thrust only at the trim in HOVER, back to HOVER from DIRECTIONAL,
 motors off in GLIDE); the reason is published on ``/diagnostics`` (name ``mode_manager``,
 WARN while degraded) at 1 Hz and whenever it changes.
+
+The tilt-servo monitor (``servo_monitor.py``) compares ``left_tilt``/``right_tilt`` of
+``wings/joint_states`` with the published tilt commands; a stuck or slow servo is logged
+once, reported on ``/diagnostics`` (``tilt_servo_left: stuck``, ERROR; ``slow``: WARN) and
+pinned at its measured angle in the mixer (``Mixer.allocate(pinned=...)``) until a probe
+shows it follows again.
 """
 
 from __future__ import annotations
@@ -36,9 +42,10 @@ from tiltwing_common.checks import InputError, check_scalar, check_vector
 from tiltwing_common.params import ParameterError, ParamSpec, declare
 from tiltwing_common.runtime import run_node
 
-from .config import MODE_MANAGER, mode_manager_configs
+from .config import MODE_MANAGER, mode_manager_configs, servo_monitor_config
 from .mixers import Mixer
 from .modes import DIRECTIONAL, MODE_NAMES, ModeInputs, ModeMachine, mode_name
+from .servo_monitor import OK, SIDES, STUCK, TiltServoMonitor, TimeWentBack
 from .ros_util import Rejections, joint_samples, now_s, param_specs, stamp_s
 
 NODE_PARAMS = [
@@ -56,6 +63,7 @@ NODE_PARAMS = [
     ParamSpec('frame_id', 'base_link', 'frame of the wrench topics', dynamic=False),
 ]
 JOINTS = ('left_flap', 'right_flap')
+TILT_JOINTS = ('left_tilt', 'right_tilt')
 WRENCH_FIELDS = ('force.z', 'torque.x', 'torque.y', 'torque.z')
 
 
@@ -76,9 +84,14 @@ class ModeManagerNode(Node):
         self.p = declare(self, all_params(), on_change=self._on_change)
         try:
             mixer_cfg, mode_cfg = mode_manager_configs(self.p)
+            monitor_cfg = servo_monitor_config(self.p)
         except ValueError as exc:
             raise ParameterError(f'{self.get_name()}: {exc}') from None
         self.mixer = Mixer(mixer_cfg)
+        self.monitor = TiltServoMonitor(monitor_cfg)
+        self.tilt_t = [None, None]        # receipt time of the last tilt sample per side
+        self.tilt_toward = (0.0, 0.0)     # the mixer's trim tilts: where a probe moves a pin
+        self.published_servo_states = None
         t0 = now_s(self)
         self.machine = ModeMachine(mode_cfg, t_s=max(t0, 0.0))
         self.mixer.reset([0.0, 0.0, 0.0, 0.0], max(t0, 0.0))
@@ -118,12 +131,14 @@ class ModeManagerNode(Node):
     def _on_change(self, changed):
         try:
             mixer_cfg, mode_cfg = mode_manager_configs({**self.p, **changed})
+            monitor_cfg = servo_monitor_config({**self.p, **changed})
         except ValueError as exc:
             return str(exc)
         if 'mixer.directional_approach' in changed and DIRECTIONAL in (self.machine.mode, self.machine.target_mode):
             return 'mixer.directional_approach can only change outside DIRECTIONAL flight'
         self.mixer.config = mixer_cfg
         self.machine.config = mode_cfg
+        self.monitor.reconfigure(monitor_cfg)
         return None
 
     # ------------------------------------------------------------------ inputs
@@ -159,6 +174,42 @@ class ModeManagerNode(Node):
                 self.speed[k] = abs(vel)
             self.phi[k] = (t, pos)
             self.feedback_t[k] = now_s(self)
+        self._on_tilts(msg)
+
+    def _on_tilts(self, msg: JointState):
+        """Measured tilts -> the servo monitor (absent joints: no sample of that side).
+
+        Timed at receipt on the node clock, like the commands: the monitor's lag allowance
+        is then the whole round trip in one clock (on a loaded machine this node's /clock
+        lagged the samples' stamps by 78 ms, which stamps would have counted as servo lag)."""
+        try:
+            samples = joint_samples(msg, TILT_JOINTS)
+        except InputError as exc:
+            return self.reject('wings/joint_states', exc)
+        if not samples:
+            return
+        meas = [samples[n][0] if n in samples else None for n in TILT_JOINTS]
+        now = now_s(self)
+        try:
+            events = self.monitor.measure(now, meas)
+        except TimeWentBack:
+            self.monitor.reset()          # the clock restarted (simulation restart)
+            return
+        except ValueError as exc:
+            return self.reject('wings/joint_states', exc)
+        for k, m in enumerate(meas):
+            if m is not None:
+                self.tilt_t[k] = now
+        self._servo_events(events)
+
+    def _servo_events(self, events):
+        for e in events:
+            if ' follows again ' in e:
+                self.get_logger().info(e)
+            else:
+                self.get_logger().error(e)
+        if events and self.monitor.states != self.published_servo_states:
+            self._diagnostics()
 
     def _on_sync(self, msg: WingSync):
         self.sync_locked = bool(msg.locked)
@@ -227,6 +278,7 @@ class ModeManagerNode(Node):
             self.get_logger().warning(f'clock went backwards ({exc}); mode manager restarts in IDLE')
             self.machine = ModeMachine(self.machine.config, t_s=max(t, 0.0))
             self.mixer.reset([0.0, 0.0, 0.0, 0.0], max(t, 0.0))
+            self.monitor.reset()
             return
         for e in st.events:
             self.get_logger().info(e)
@@ -244,8 +296,15 @@ class ModeManagerNode(Node):
         # Degraded (stale inputs): thrust only, so the tilts stay at the trim and the throttle
         # symmetric; the moments are reported unallocated below.
         alloc_demand = list(demand) if st.allocate_moments else [demand[0], 0.0, 0.0, 0.0]
+        # A faulty tilt servo is held at its measured angle: the other actuators allocate
+        # around it in the mode's priority order.
         try:
-            alloc = self.mixer.allocate(alloc_demand, t, st.mix_from, st.mix_to, st.sigma)
+            pins = self.monitor.pins(max(t, 0.0), self.tilt_toward)
+        except ValueError as exc:
+            self.reject('tilt_monitor', exc, 'no pins this cycle')
+            pins = {}
+        try:
+            alloc = self.mixer.allocate(alloc_demand, t, st.mix_from, st.mix_to, st.sigma, pinned=pins)
         except ValueError as exc:
             self.reject('mixer', exc, 'allocation refused; mixer reset')
             self.mixer.reset()
@@ -257,7 +316,15 @@ class ModeManagerNode(Node):
             motor = list(self.servo_cmd) if servo_fresh else [0.0, 0.0]
         else:
             motor = [0.0, 0.0]
-        self.pub_tilt.publish(Float64MultiArray(data=list(alloc.tilt_rad)))
+        tilts = list(alloc.tilt_rad)
+        for k, target in self.monitor.probe_targets().items():
+            tilts[k] = target             # a probe of a pinned servo: does it follow again?
+        self.pub_tilt.publish(Float64MultiArray(data=tilts))
+        self.tilt_toward = alloc.trim[2:4]
+        try:
+            self.monitor.command(t, tilts)
+        except TimeWentBack:
+            self.monitor.reset()
         self.pub_demand.publish(Float64MultiArray(data=motor))
         self.pub_sync.publish(Bool(data=bool(st.sync_enabled)))
         self.pub_servo.publish(Bool(data=bool(st.servo_enabled)))
@@ -284,18 +351,36 @@ class ModeManagerNode(Node):
         else:
             d.level = DiagnosticStatus.OK
             d.message = MODE_NAMES[st.mode] + (f' -> {MODE_NAMES[st.target_mode]}' if st.in_transition else '')
+        servo = [self.monitor.status(k) for k in (0, 1)]
+        for side, sv in zip(SIDES, servo):
+            if sv.state != OK:
+                d.level = max(d.level, DiagnosticStatus.ERROR if sv.state == STUCK else DiagnosticStatus.WARN)
+                d.message += f'; tilt servo {side} {sv.state} (held at {sv.pinned_rad:.3f} rad)'
+        tilt_fresh = all(ft is not None and t - ft <= self.p['feedback_timeout_s'] for ft in self.tilt_t)
+        pinned = ', '.join(f'tilt_{side}={sv.pinned_rad:.4f}' for side, sv in zip(SIDES, servo)
+                           if sv.pinned_rad is not None)
         vals = {'mode': MODE_NAMES[st.mode], 'target_mode': MODE_NAMES[st.target_mode], 'phase': st.phase,
                 'degraded': st.degraded or 'no', 'moments_allocated': str(st.allocate_moments),
                 'feedback_fresh': str(inp.feedback_ok), 'sync_status_fresh': str(inp.sync_fresh),
                 'pll_locked': str(inp.pll_locked),
                 'wrench_command_fresh': str(self.wrench_t is not None and t - self.wrench_t <= self.p['wrench_timeout_s']),
-                'wrench_commands_accepted': str(self.wrench_accepted), 'rejected_inputs': str(self.reject.total)}
+                'wrench_commands_accepted': str(self.wrench_accepted), 'rejected_inputs': str(self.reject.total),
+                'tilt_monitor': 'on' if self.monitor.config.enabled else 'off',
+                'tilt_feedback_fresh': str(tilt_fresh)}
+        for side, sv in zip(SIDES, servo):
+            vals[f'tilt_servo_{side}'] = sv.state
+            vals[f'tilt_servo_{side}_error_rad'] = 'n/a' if sv.error_rad is None else f'{sv.error_rad:.4f}'
+            vals[f'tilt_servo_{side}_since_s'] = 'n/a' if sv.since_s is None else f'{sv.since_s:.3f}'
+        vals['pinned_actuators'] = pinned or 'none'
+        vals['tilt_servo_faults'] = str(sum(sv.faults for sv in servo))
+        vals['tilt_servo_recoveries'] = str(sum(sv.recoveries for sv in servo))
         d.values = [KeyValue(key=k, value=v) for k, v in vals.items()]
         arr = DiagnosticArray()
         arr.header.stamp = self.get_clock().now().to_msg()
         arr.status = [d]
         self.pub_diag.publish(arr)
         self.published_degraded = st.degraded
+        self.published_servo_states = self.monitor.states
 
 
 def main(args=None):
