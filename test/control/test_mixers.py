@@ -415,3 +415,25 @@ def test_bounded_solver_survives_a_failing_svd(monkeypatch):
         raise np.linalg.LinAlgError('SVD did not converge')
     monkeypatch.setattr(m, 'lsq_linear', broken)
     assert list(m._bounded_lsq(a, b, np.array([-1.0, -1.0]), np.array([1.0, 1.0]))) == [0.0, 0.0]
+
+
+@pytest.mark.parametrize('coeffs', [(0.0, 0.207), (0.0, 0.0577, 0.2054), (0.01, 0.05, 0.1, 0.05)])
+def test_the_analytic_flapping_jacobian_is_the_central_difference(coeffs):
+    """The mixer differentiates the polynomial unit model analytically; it must agree with the
+    numerical derivative of the same outputs everywhere, including next to the throttle limits
+    (where it falls back to differencing) and for a unit with spanwise force and torque."""
+    unit = PolynomialUnitModel(thrust_coeffs_n=coeffs, lift_centre_m=0.07, spanwise_force_per_thrust=0.2,
+                               torque_x_per_thrust_m=0.01)
+    m = Mixer(MixerConfig(unit=unit))
+    rng = np.random.default_rng(3)
+    xs = [np.r_[rng.uniform(0.0, 1.0, 2), rng.uniform(-1.5, 1.5, 2)] for _ in range(100)]
+    xs += [np.array([1.0, 0.0, 0.3, -0.2]), np.array([5e-7, 1.0 - 5e-7, 0.0, 0.0])]
+    for mode in (HOVER, DIRECTIONAL):
+        model = m.mode_model(mode, 0.3, approach='B')
+        for x in xs:
+            num = np.zeros((4, 4))
+            for j in range(4):
+                dx = np.zeros(4)
+                dx[j] = 1e-6
+                num[:, j] = (m.outputs(model, x + dx) - m.outputs(model, x - dx)) / 2e-6
+            assert m.jacobian(model, x) == pytest.approx(num, rel=1e-6, abs=1e-9), (mode, x)

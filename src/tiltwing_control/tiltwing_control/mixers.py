@@ -147,6 +147,26 @@ class PolynomialUnitModel:
                 hi = mid
         return 0.5 * (lo + hi)
 
+    def wrench_s_derivatives(self, throttle: float, tilt_rad: float):
+        """d(force, torque)/d(throttle) and d(force, torque)/d(tilt) of ``wrench_s``, or None
+        for the throttle part where T(u) is not smooth (u within 1e-6 of 0 or 1, or clipped
+        at zero thrust): there the caller differences numerically."""
+        u = abs(float(throttle))
+        thrust = self.thrust_n(throttle)
+        sb, cb = math.sin(tilt_rad), math.cos(tilt_rad)
+        xbar = self.lift_centre_m
+        d_tilt = (np.array([0.0, -thrust * cb, -thrust * sb]),
+                  np.array([0.0, xbar * thrust * sb, -xbar * thrust * cb]))
+        if not (1e-6 < u < 1.0 - 1e-6) or thrust <= 0.0:
+            return None, d_tilt
+        slope = 0.0
+        for k in range(len(self.thrust_coeffs_n) - 1, 0, -1):    # Horner on the derivative
+            slope = slope * u + k * self.thrust_coeffs_n[k]
+        slope = math.copysign(slope, float(throttle))
+        d_u = (np.array([self.spanwise_force_per_thrust * slope, -slope * sb, slope * cb]),
+               np.array([self.torque_x_per_thrust_m * slope, -xbar * slope * cb, -xbar * slope * sb]))
+        return d_u, d_tilt
+
     def wrench_s(self, throttle: float, tilt_rad: float) -> Tuple[np.ndarray, np.ndarray]:
         thrust = self.thrust_n(throttle)
         f = np.array([self.spanwise_force_per_thrust * thrust,
@@ -494,11 +514,38 @@ class Mixer:
         come from the same model, or a blend with it overshoots by 1/sigma."""
         jac = np.zeros((4, 4))
         cols = (2, 3) if model.kind == 'glide' else range(4)
+        unit = self.config.unit
+        if model.kind != 'glide' and hasattr(unit, 'wrench_s_derivatives'):
+            # Analytic where the unit model is smooth: the body wrench is linear in the unit
+            # wrenches, so each column is the body wrench of one unit's derivative (a third
+            # of the allocation's cost went to differencing, docs/performance.md).
+            cols = self._analytic_columns(model, x, jac)
         for j in cols:
             dx = np.zeros(4)
             dx[j] = step
             jac[:, j] = (self.outputs(model, x + dx) - self.outputs(model, x - dx)) / (2 * step)
         return jac
+
+    def _analytic_columns(self, model: ModeModel, x: np.ndarray, jac: np.ndarray):
+        """Fill the columns of the flapping Jacobian the unit model differentiates; return the others."""
+        c = self.config
+        b = model.thrust_axis_tilt_rad
+        zero = np.zeros(3)
+        left = c.unit.wrench_s_derivatives(x[MOTOR_LEFT], x[TILT_LEFT])
+        right = c.unit.wrench_s_derivatives(x[MOTOR_RIGHT], x[TILT_RIGHT])
+        rest = []
+        for j, (derivs, k, side) in ((MOTOR_LEFT, (left, 0, 'l')), (TILT_LEFT, (left, 1, 'l')),
+                                     (MOTOR_RIGHT, (right, 0, 'r')), (TILT_RIGHT, (right, 1, 'r'))):
+            d = derivs[k]
+            if d is None:
+                rest.append(j)
+                continue
+            if side == 'l':
+                w = body_wrench(c.geometry, d[0], d[1], zero, zero)
+            else:
+                w = body_wrench(c.geometry, zero, zero, *mirror_wrench_to_right(d[0], d[1]))
+            jac[:, j] = (w[0] * math.sin(b) + w[2] * math.cos(b), w[3], w[4], w[5])
+        return rest
 
     def effectiveness(self, mode: int, thrust_demand_n: float, approach: Optional[str] = None) -> np.ndarray:
         """The mode's control-effectiveness matrix at its trim for a thrust demand (for reports/tests)."""
