@@ -15,7 +15,7 @@
     wrench_rate_hz: 250.0
     imu_rate_hz: 250.0
     odom_rate_hz: 100.0
-    clock_rate_hz: 500.0
+    clock_rate_hz: 250.0      # every use_sim_time node pays 0.46 ms of CPU per /clock message (docs/performance.md)
     # Free-flight take-off from the ground (docs/sim_model.md, "Ground"): with plant_mode free,
     #   body.ground_enabled: true   # ground plane + landing gear; the start pose rests on the feet
     #   body.launch_cradle: true    # held until a crank cycle's mean lift beats the weight

@@ -47,8 +47,8 @@ NODE_PARAMS = [
     ParamSpec('wrench_rate_hz', 250.0, 'publish rate of sim/wing_wrench/{left,right}, Hz',
               1.0, 10000.0, dynamic=False),
     ParamSpec('odom_rate_hz', 100.0, 'publish rate of sim/odom, Hz', 1.0, 10000.0, dynamic=False),
-    ParamSpec('clock_rate_hz', 500.0, 'publish rate of /clock, Hz (bounds the timer resolution of '
-              'nodes on use_sim_time)', 1.0, 10000.0, dynamic=False),
+    ParamSpec('clock_rate_hz', 250.0, 'publish rate of /clock, Hz (bounds the timer resolution of '
+              'nodes on use_sim_time; each of them pays for every message)', 1.0, 10000.0, dynamic=False),
     ParamSpec('command_timeout_s', 0.5, 'stop the motors when no motor command arrived for this long '
               '(simulated time), s', 0.01, 60.0),
     ParamSpec('odom_frame', 'odom', 'frame of sim/odom', dynamic=False),
