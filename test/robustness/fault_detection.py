@@ -9,6 +9,8 @@ what wing_sync sees on wings/joint_states. Prints the measured figures of docs/s
 from __future__ import annotations
 
 import copy
+
+import numpy as np
 import math
 import sys
 from pathlib import Path
@@ -132,6 +134,36 @@ def run(fault: str, after_s: float = 2.0, sample_rate_hz: float = 500.0, seed: i
                 and res['unlocked_s'] is not None:
             res['relocked_s'] = t - end_s
     return res
+
+
+def weak_motor_roll(scale: float, synchronise: bool = True, settle_s: float = 2.0, window_s: float = 1.0,
+                    sample_rate_hz: float = 500.0) -> dict:
+    """The rig's mean body roll moment (N m, base_link x) over `window_s` after a left motor
+    weakened to `scale` has had `settle_s`, with the synchroniser trimming (True) or the
+    commands passed through untrimmed (False); plus whether the PLL was locked at the end.
+    A weaker motor flaps its wing slower, so its lift falls behind and the body rolls; equal
+    frequencies (the synchroniser's trim) mean equal lift."""
+    plant, est, sync, cmd, _ = _locked_rig(sample_rate_hz)
+    every = max(1, round(1.0 / (sample_rate_hz * plant.dt_s)))
+    inj = FaultInjector(seed=1)
+    inj.command(f'weak_motor:left:{scale}', plant.time_s)
+    t_end = plant.time_s + settle_s + window_s
+    roll, st = [], None
+    while plant.time_s < t_end - 1e-9:
+        plant.step(inj.apply_motor(cmd, plant.time_s), (0.0, 0.0))
+        in_window = plant.time_s > t_end - window_s
+        if in_window:
+            roll.append(float(np.sum(plant.output().aero_torque_body_nm[:, 0])))
+        if round(plant.time_s / plant.dt_s) % every:
+            continue
+        t = plant.time_s
+        out = plant.output(detail=False)
+        for k in (0, 1):
+            est[k].update(t, float(out.flap_measured_rad[k]))
+        st = sync.update(t, est[0].estimate(t), est[1].estimate(t), [THROTTLE, THROTTLE], enabled=synchronise)
+        cmd = list(st.motor)
+    return {'mean_roll_nm': float(np.mean(roll)), 'locked': bool(st.locked),
+            'frequency_hz': (float(st.left_frequency_hz), float(st.right_frequency_hz))}
 
 
 FAULTS = ['dropout:left/0.5', 'freeze:left/0.5', 'noise:left:0.05/0.5', 'noise:left:0.2/0.5',

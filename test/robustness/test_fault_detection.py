@@ -48,3 +48,16 @@ def test_a_weak_motor_is_reported_and_the_trim_holds_what_it_can(scale):
 def test_a_few_per_cent_weaker_motor_is_absorbed_not_reported():
     r = run('weak_motor:left:0.9', after_s=3.0)
     assert r['weak_side'] == '' and r['locked_at_end'], r
+
+
+def test_the_compensated_weak_motor_leaves_no_roll_moment():
+    """Equal flapping frequencies mean equal lift: with the synchroniser's trim the rig's mean
+    roll moment stays at the healthy (symmetric) pair's zero, where the untrimmed pair, its
+    wings at different frequencies, gets a steady roll moment."""
+    from robustness.fault_detection import weak_motor_roll
+    trimmed = weak_motor_roll(0.7, synchronise=True)
+    untrimmed = weak_motor_roll(0.7, synchronise=False)
+    assert trimmed['locked'] and not untrimmed['locked']
+    assert untrimmed['frequency_hz'][0] < 0.7 * untrimmed['frequency_hz'][1]
+    assert abs(untrimmed['mean_roll_nm']) > 1e-3
+    assert abs(trimmed['mean_roll_nm']) < 0.02 * abs(untrimmed['mean_roll_nm']), (trimmed, untrimmed)
