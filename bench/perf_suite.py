@@ -38,11 +38,19 @@ WORKER = os.path.join(HERE, 'perf', 'worker.py')
 TRACED = os.path.join(HERE, 'perf', 'traced_node.py')
 CLK_TCK = os.sysconf('SC_CLK_TCK')
 NICE = [0]     # --nice: niceness of every process the suite starts
+FIFO = [0]     # --fifo: SCHED_FIFO priority of every process the suite starts (0: normal scheduling)
 
 
-def cmd(argv):
-    """argv, under `nice -n N` when --nice asks for a priority (negative: above the rest of the machine)."""
-    return (['nice', '-n', str(NICE[0])] + list(argv)) if NICE[0] else list(argv)
+def cmd(argv, realtime: bool = True):
+    """argv, under `nice -n N` (--nice) or `chrt -f P` (--fifo: real-time priority, as a flight
+    computer would run its sensor-to-actuator chain) when asked; `realtime` False keeps a
+    process out of --fifo (the mode manager: not on the sample -> motor command path)."""
+    argv = list(argv)
+    if FIFO[0] and realtime:
+        argv = ['chrt', '-f', str(FIFO[0])] + argv
+    if NICE[0]:
+        argv = ['nice', '-n', str(NICE[0])] + argv
+    return argv
 
 
 def loadavg() -> str:
@@ -201,7 +209,8 @@ def bench_chain(a, group_factory, tmp, label, extra, profile=False):
             opts = ['--trace', paths[name]] + extra.get(name, [])
             if profile:
                 opts += ['--profile', os.path.join(tmp, f'{label}_{name}.prof')]
-            nodes.append(g.start(name, cmd([sys.executable, TRACED, name] + opts + act.args + act.ros_args())))
+            nodes.append(g.start(name, cmd([sys.executable, TRACED, name] + opts + act.args + act.ros_args(),
+                                           realtime=name != 'mode_manager')))
         time.sleep(0.5)
         with CpuSampler(nodes + [sink]) as cpu:
             src = g.start('source', cmd([sys.executable, WORKER, 'source', '--schedule', ','.join(segs), '--wait-subs', '2',
@@ -311,7 +320,8 @@ def fmt(x, spec='.3f'):
 
 def report(R):
     lines = [f"machine: {R['cores']} cores, load average before {R['load_before']}, after {R['load_after']}; "
-             f"benchmark processes at niceness {R['nice']}",
+             f"benchmark processes at niceness {R['nice']}"
+             + (f", SCHED_FIFO priority {R['fifo']}" if R.get('fifo') else ''),
              f"mode: {'quick' if R['quick'] else 'full'}; wall time of the suite {R['suite_s']:.0f} s", '']
     if 'floor' in R:
         F = R['floor']
@@ -406,6 +416,9 @@ def main(argv=None):
     ap.add_argument('--nice', type=int, default=0,
                     help='niceness of the started processes (e.g. -10: ahead of the rest of a shared machine, as a '
                          'flight computer would run its graph; needs root)')
+    ap.add_argument('--fifo', type=int, default=0,
+                    help='SCHED_FIFO priority (1-99) of the started processes, floor included, except the mode manager '
+                         '(off the sample -> motor command path; needs root); 0: normal scheduling')
     ap.add_argument('--raw-dir', default='', help='keep the raw records and logs here (default: a temporary folder)')
     ap.add_argument('--variants', default='auto',
                     help="chain variants: 'auto' (as built: wing_sync on the EventsExecutor, mode_manager on the "
@@ -429,9 +442,10 @@ def main(argv=None):
         a.warmup_s, a.graph_settle_s, a.graph_window_s, a.sim_node_s = 3.0, 2.0, 1.0, 2.0
     only = set(a.only.split(','))
     NICE[0] = a.nice
+    FIFO[0] = a.fifo
 
     from tiltwing_common.processes import ProcessGroup, private_domain
-    R = {'quick': q, 'nice': a.nice, 'cores': os.cpu_count(), 'load_before': loadavg(), 'started_utc': time.strftime('%Y-%m-%dT%H:%M:%SZ', time.gmtime())}
+    R = {'quick': q, 'nice': a.nice, 'fifo': a.fifo, 'cores': os.cpu_count(), 'load_before': loadavg(), 'started_utc': time.strftime('%Y-%m-%dT%H:%M:%SZ', time.gmtime())}
     t_start = time.monotonic()
     os.makedirs(os.path.dirname(os.path.abspath(a.out)), exist_ok=True)
     with private_domain(160, 230) as domain, tempfile.TemporaryDirectory(prefix='perf_') as tmp:

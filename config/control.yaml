@@ -10,6 +10,7 @@
     status_rate_hz: 50.0
     demand_timeout_s: 0.2
     frame_id: base_link
+    realtime_priority: 0        # SCHED_FIFO priority of every thread (0: normal scheduling); launch arg realtime_priority
     estimator.min_frequency_hz: 1.0                          # lowest flapping frequency tracked, Hz
     estimator.max_frequency_hz: 30.0                         # highest flapping frequency tracked, Hz
     estimator.measurement_noise_rad: 0.017453292519943295    # 1 deg; phi sensor noise (1 sigma), rad

@@ -7,6 +7,8 @@
   <arg name="namespace" default="" description="namespace of every node of the graph"/>
   <arg name="flight_control" default="false"
        description="true: start attitude_controller (closed-loop flight; not yet able to hold hover, docs/flight_control.md); false: control/wrench_command comes from you"/>
+  <arg name="realtime_priority" default="0"
+       description="SCHED_FIFO priority of wing_sync (the sample -> motor command chain), 1-99; 0: normal scheduling (needs root or CAP_SYS_NICE; docs/performance.md)"/>
   <group>
     <push-ros-namespace namespace="$(var namespace)"/>
     <include file="$(find-pkg-share tiltwing_control)/launch/plant.launch.xml">
@@ -16,6 +18,7 @@
     <node pkg="tiltwing_control" exec="wing_sync" name="wing_sync" output="screen" unless="$(var flight_control)">
       <param from="$(find-pkg-share tiltwing_control)/config/control.yaml"/>
       <param from="$(find-pkg-share tiltwing_control)/config/control_$(var plant).yaml"/>
+      <param name="realtime_priority" value="$(var realtime_priority)"/>
     </node>
     <!-- Closed-loop free flight: roll reaches the motors as the phase-locked split-cycle
          modulation at its free-flight phase (control_free_flight.yaml). -->
@@ -23,6 +26,7 @@
       <param from="$(find-pkg-share tiltwing_control)/config/control.yaml"/>
       <param from="$(find-pkg-share tiltwing_control)/config/control_$(var plant).yaml"/>
       <param from="$(find-pkg-share tiltwing_control)/config/control_free_flight.yaml"/>
+      <param name="realtime_priority" value="$(var realtime_priority)"/>
     </node>
     <node pkg="tiltwing_control" exec="mode_manager" name="mode_manager" output="screen">
       <param from="$(find-pkg-share tiltwing_control)/config/control.yaml"/>

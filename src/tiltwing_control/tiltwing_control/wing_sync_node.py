@@ -21,7 +21,7 @@ from tiltwing_msgs.msg import WingSync
 from tiltwing_common import qos
 from tiltwing_common.checks import InputError, check_vector
 from tiltwing_common.params import ParameterError, ParamSpec, declare
-from tiltwing_common.runtime import run_node
+from tiltwing_common.runtime import run_node, set_realtime_priority
 
 from .config import WING_SYNC, wing_sync_configs, wing_sync_health_config
 from .pll import PhaseEstimator, WingSynchroniser
@@ -37,6 +37,9 @@ NODE_PARAMS = [
     ParamSpec('demand_timeout_s', 0.2, 'no motor demand for this long: one zero command, then silence, s',
               0.001, 60.0),
     ParamSpec('frame_id', 'base_link', 'header.frame_id of the status', dynamic=False),
+    ParamSpec('realtime_priority', 0, 'SCHED_FIFO priority of every thread of the process, executor and DDS '
+              '(0 = normal scheduling; needs root or CAP_SYS_NICE): the sample -> motor command chain ahead of '
+              'the rest of the machine (docs/performance.md)', 0, 99, dynamic=False),
 ]
 
 
@@ -87,6 +90,12 @@ class WingSyncNode(Node):
         self.pub_diag = self.create_publisher(DiagnosticArray, '/diagnostics', 10)  # absolute, as diagnostic_updater
         self.create_timer(1.0 / self.p['control_rate_hz'], self._on_timer)
         self.create_timer(1.0 / self.p['status_rate_hz'], self._status)
+        prio = int(self.p['realtime_priority'])
+        why = set_realtime_priority(prio)
+        if prio and why:
+            self.get_logger().warning(f'realtime_priority {prio} not granted ({why}): normal scheduling')
+        elif prio:
+            self.get_logger().info(f'SCHED_FIFO priority {prio} on every thread')
         kp, ki, kd = sync_cfg.gains()
         self.get_logger().info(f'phase loop: Kp={kp:.3g}/rad Ki={ki:.3g}/(rad s) Kd={kd:.3g}; '
                                f'lock < {sync_cfg.lock_threshold_rad:.3g} rad, unlock > {sync_cfg.unlock_threshold_rad:.3g} rad')

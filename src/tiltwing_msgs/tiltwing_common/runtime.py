@@ -37,6 +37,21 @@ def localhost_by_default(environ=None) -> str:
     return env['ROS_AUTOMATIC_DISCOVERY_RANGE']
 
 
+def set_realtime_priority(priority: int) -> str:
+    """Put every thread of this process (the executor's and the middleware's) under SCHED_FIFO
+    at `priority` (1-99; 0: leave normal scheduling). Returns '' or why it was not granted
+    (it needs root or CAP_SYS_NICE): the caller logs that and runs on."""
+    if priority <= 0:
+        return ''
+    try:
+        param = os.sched_param(int(priority))
+        for tid in os.listdir('/proc/self/task'):
+            os.sched_setscheduler(int(tid), os.SCHED_FIFO, param)
+    except (OSError, AttributeError, ValueError) as exc:
+        return str(exc)
+    return ''
+
+
 #: Executors `run_node` can drive. A node class chooses with its `EXECUTOR` attribute
 #: (default `single`); TILTWING_EXECUTOR overrides it for every node of the process.
 EXECUTORS = ('events', 'single')
