@@ -11,6 +11,8 @@ machine, the wing_sync PLL and the flight controller at the graph's rates
    hover (seeds ``--seeds``, and one start tilted in the cradle); max cycle-averaged attitude
    and altitude errors over ``--hover-s`` seconds after take-off (or up to the moment the
    cycle-averaged tilt passes 60 deg and the run is stopped);
+1b. the manoeuvres (issue 5): a 90 deg yaw turn and a 0.5 m/s forward dash of 2 s from
+   hover, per seed (``--no-manoeuvres`` skips them);
 2. the measured figures of the plant and the actuation behind the result (docs/flight_control.md,
    "Why hover fails"): trim, thrust-to-weight, intra-cycle swing, the sideslip ("keel")
    moment derivatives and the divergence they imply, the open-loop roll divergence, the roll
@@ -33,7 +35,7 @@ sys.path.insert(0, os.path.join(ROOT, 'test'))
 import numpy as np  # noqa: E402
 
 from flight.hover_harness import (DIVERGED_DEG, SETTLE_S, fitted_unit_model,  # noqa: E402
-                                  fly_hover)
+                                  fly_dash, fly_hover, fly_yaw_turn)
 from tiltwing_control.attitude import (AttitudeAverage, CycleAverage, quat_from_euler,  # noqa: E402
                                        quat_to_euler, quat_to_matrix)
 from tiltwing_control.mixers import HOVER, IDLE, Geometry, Mixer, MixerConfig, body_wrench  # noqa: E402
@@ -81,8 +83,8 @@ def averaged_run(p, seconds, cmd, every_s=0.1, tilt=(0.0, 0.0), on_step=None):
 
 # ----------------------------------------------------------------------------- 1. the flight
 #: graph timing of the flights: 'event' = today's graph (mode_manager mixes each wrench on
-#: arrival, wing_sync commands on every wing sample); 'tick' = the graph before that (mixing on
-#: the 100 Hz tick, one tick of latency; wing_sync at 250 Hz), for which the gains were tuned
+#: arrival, wing_sync commands on every wing sample), for which the gains are tuned; 'tick' =
+#: the graph before that (mixing on the 100 Hz tick, one tick of latency; wing_sync at 250 Hz)
 TIMING = {'event': {}, 'tick': {'mix_on_arrival': False, 'sync_rate_hz': 250.0}}
 
 
@@ -122,6 +124,25 @@ def acceptance_flight(hover_s, initial_rpy_rad, seed=1, timing='event'):
         if np.any(late) else None,
         'mean motor command after 0.3 s': round(float(a['motor'][late].mean()), 3) if np.any(late) else None,
     }
+
+
+def manoeuvres(seed=1, timing='event'):
+    """1b: the yaw turn and the forward dash from hover (test/flight/test_hover_manoeuvres.py)."""
+    out = {}
+    for name, fly in (('yaw turn 90 deg', lambda: fly_yaw_turn(math.radians(90.0), seed=seed, **TIMING[timing])),
+                      ('forward dash 0.5 m/s for 2 s', lambda: fly_dash(0.5, 2.0, seed=seed, **TIMING[timing]))):
+        t0 = time.perf_counter()
+        _, r = fly()
+        out[name] = {'completed without divergence': r.completed,
+                     'max cycle-averaged tilt from the command on, deg': round(r.max_tilt_deg, 2),
+                     'max altitude error from the command on, m': round(r.max_altitude_error_m, 4),
+                     'heading change, deg': round(r.heading_change_deg, 1),
+                     'heading error at the end, deg': round(r.final_heading_error_deg, 1),
+                     'displacement along / across the heading, m': (round(r.forward_m, 3), round(r.lateral_m, 3)),
+                     'last 2 s: max tilt error, deg': round(r.final_max_tilt_error_deg, 2),
+                     'last 0.5 s: horizontal speed, m/s': round(r.final_speed_mps, 3),
+                     'wall s': round(time.perf_counter() - t0, 1)}
+    return out
 
 
 # ----------------------------------------------------------------------------- 2. figures
@@ -274,8 +295,9 @@ def main(argv=None):
     ap.add_argument('--json', help='also write the figures to this file')
     ap.add_argument('--seeds', default='1,2,3', help='comma-separated sensor-noise seeds of the level flights')
     ap.add_argument('--timing', choices=sorted(TIMING), default='event',
-                    help="graph timing of the flights: 'event' (today's event-driven mixing and sync) or "
-                         "'tick' (mixing on the 100 Hz tick, sync at 250 Hz: the timing the gains were tuned on)")
+                    help="graph timing of the flights: 'event' (today's event-driven mixing and sync: the timing "
+                         "the gains are tuned for) or 'tick' (mixing on the 100 Hz tick, sync at 250 Hz)")
+    ap.add_argument('--no-manoeuvres', action='store_true', help='skip the yaw turn and the forward dash (1b)')
     a = ap.parse_args(argv)
     try:
         seeds = [int(x) for x in a.seeds.split(',') if x.strip()]
@@ -295,6 +317,15 @@ def main(argv=None):
         print(f'   -- {name}')
         for k, v in report[f'flight, {name}'].items():
             print(f'   {k:<50} {v}')
+    if not a.no_manoeuvres:
+        print(f'== 1b. manoeuvres from hover ({a.timing} timing)')
+        for seed in seeds:
+            res = manoeuvres(seed, a.timing)
+            report[f'manoeuvres, seed {seed}'] = res
+            for name, figs in res.items():
+                print(f'   -- {name}, seed {seed}')
+                for k, v in figs.items():
+                    print(f'   {k:<50} {v}')
     if not a.quick:
         sections = [('2. trim and thrust', trim_and_thrust), ('3. intra-cycle swing', intra_cycle_swing),
                     ('4. sideslip ("keel") moments, rig', keel_derivatives)]

@@ -12,7 +12,8 @@ The same pieces as the ROS graph, at the graph's rates, without DDS:
   100 Hz tick -> tilt command and motor demand; the unallocated wrench goes back to the
   controller with the next demand. ``mix_on_arrival=False`` and ``sync_rate_hz=250`` instead
   model the graph before it became event-driven (mixing on the mode manager's 100 Hz tick,
-  one tick of latency; wing_sync on its 250 Hz timer).
+  one tick of latency; wing_sync on its 250 Hz timer). ``command_latency_s`` > 0 delays each
+  demand's arrival at the mode manager (DDS transport and executor, not modelled otherwise).
 
 Deterministic: the plant's sensor noise is seeded and nothing else is random.
 """
@@ -105,7 +106,7 @@ class HoverSim:
                  initial_position_m=(0.0, 0.0, 1.0), seed: int = 1, dt_s: float = 5e-4,
                  crank_rad=(math.pi / 2, math.pi / 2), log_every: int = 1, noise: bool = True,
                  sync_on: bool = True, control_rate_hz: float = CONTROL_RATE_HZ, mix_on_arrival: bool = True,
-                 sync_rate_hz: float = JOINT_RATE_HZ):
+                 sync_rate_hz: float = JOINT_RATE_HZ, command_latency_s: float = 0.0):
         flat = {'plant_mode': 'free', 'dt_s': dt_s, 'seed': seed, **(NOISE if noise else {}), **(plant_overrides or {})}
         self.plant = Plant(SimParams.from_flat(flat))
         self.plant.reset(position_m=tuple(initial_position_m),
@@ -134,6 +135,11 @@ class HoverSim:
         self._k = 0
         self._ticks = 0
         self.mix_on_arrival = mix_on_arrival
+        # transport delay of control/wrench_command to the mode manager (with mix_on_arrival)
+        if not 0.0 <= command_latency_s <= 0.1:
+            raise ValueError(f'command_latency_s = {command_latency_s} outside the allowed range [0, 0.1]')
+        self.command_latency_s = float(command_latency_s)
+        self._in_flight: deque = deque()      # (arrival time, wrench)
         self._every = {name: max(1, round(1.0 / (rate * self.dt))) for name, rate in
                        (('joint', JOINT_RATE_HZ), ('sync', sync_rate_hz),
                         ('imu', IMU_RATE_HZ), ('odom', ODOM_RATE_HZ), ('status', STATUS_RATE_HZ),
@@ -217,6 +223,9 @@ class HoverSim:
         if k % ev['status'] == 0:
             el, er = self.est[0].estimate(t), self.est[1].estimate(t)
             self.ctrl.set_flapping_frequency(t, 0.5 * (el.frequency_hz + er.frequency_hz), el.valid and er.valid)
+        while self._in_flight and self._in_flight[0][0] <= t + 1e-12:
+            self.wrench = self._in_flight.popleft()[1]
+            self._mix(t)
         if k % ev['modes'] == 0:
             self._mode_tick(t)
         if k % ev['control'] == 0:
@@ -254,9 +263,12 @@ class HoverSim:
         st = self.state
         out = self.ctrl.update(t)
         self.out = out
-        self.wrench = list(out.wrench)
-        if self.mix_on_arrival:
-            self._mix(t)
+        if self.mix_on_arrival and self.command_latency_s > 0.0:
+            self._in_flight.append((t + self.command_latency_s, list(out.wrench)))
+        else:
+            self.wrench = list(out.wrench)
+            if self.mix_on_arrival:
+                self._mix(t)
         alloc = self._alloc
         if alloc is None:
             return
@@ -395,3 +407,86 @@ def fly_hover(hover_s: float, seed: int = 1, on_tick=None, **kw):
     t0 = sim.t + SETTLE_S
     ok = sim.run(SETTLE_S + hover_s, on_tick, stop_when=diverged)
     return sim, evaluate_hover(sim, t0, sim.t, completed=ok)
+
+
+# ----------------------------------------------------------------------------- manoeuvres
+@dataclass
+class ManoeuvreReport:
+    completed: bool                  # False: the cycle-averaged tilt passed 60 deg (run stopped)
+    t_command_s: float               # when the manoeuvre was commanded
+    max_tilt_deg: float              # cycle-averaged tilt from the vertical, from the command on
+    max_altitude_error_m: float      # cycle-averaged altitude vs the setpoint, from the command on
+    heading_change_deg: float        # cycle-averaged heading at the end minus at the command
+    final_heading_error_deg: float   # vs the heading setpoint, at the end
+    forward_m: float                 # displacement along the heading at the command
+    lateral_m: float                 # displacement across it
+    final_speed_mps: float           # horizontal, one-period mean over the last 0.5 s
+    final_max_tilt_error_deg: float  # over the last 2 s, vs the setpoint
+
+
+def _manoeuvre(seed: int, command, duration_s: float, **kw):
+    """Take off, settle SETTLE_S + 1 s, then run ``command(sim, t_command)`` after every
+    control tick for ``duration_s`` (stopped if the tilt passes DIVERGED_DEG)."""
+    sim = standard_take_off(seed, **kw)
+
+    def airborne(s):
+        return s.state.mode == HOVER and not s.plant.held_in_cradle
+    sim.run(SPIN_UP_S + 5.0, stop_when=lambda s: diverged(s) or airborne(s))
+    ok = airborne(sim) and not diverged(sim) and sim.run(SETTLE_S + 1.0, stop_when=diverged)
+    t_cmd = sim.t
+    if ok:
+        ok = sim.run(duration_s, lambda s: command(s, t_cmd), stop_when=diverged)
+    return sim, t_cmd, evaluate_manoeuvre(sim, t_cmd, ok)
+
+
+def evaluate_manoeuvre(sim: HoverSim, t_cmd: float, completed: bool = True) -> ManoeuvreReport:
+    a = sim.log.arrays()
+    t = a['t']
+    sel = t >= t_cmd
+    if not np.any(sel):
+        nan = math.nan
+        return ManoeuvreReport(completed, t_cmd, nan, nan, nan, nan, nan, nan, nan, nan)
+    q, p = a['q_true_avg'], a['pos_true_avg']
+    i0, i1 = int(np.flatnonzero(sel)[0]), len(t) - 1
+    tilt = [math.degrees(tilt_of(x)) for x in q[sel]]
+    yaw0 = yaw_of(q[i0])
+    dyaw = math.degrees(math.remainder(yaw_of(q[i1]) - yaw0, 2 * math.pi))
+    yaw_err = math.degrees(math.remainder(yaw_of(q[i1]) - a['yaw_sp'][i1], 2 * math.pi))
+    d = p[i1, :2] - p[i0, :2]
+    fwd = float(d @ np.array([math.cos(yaw0), math.sin(yaw0)]))
+    lat = float(d @ np.array([-math.sin(yaw0), math.cos(yaw0)]))
+    last = t >= t[i1] - 0.5
+    speed = float(np.linalg.norm(p[last][-1, :2] - p[last][0, :2]) / max(t[i1] - t[last][0], 1e-6))
+    end = t >= t[i1] - 2.0
+    tilt_err = []
+    for qa, qs in zip(q[end], a['q_sp'][end]):
+        r, rs = quat_to_matrix(qa), quat_to_matrix(qs)
+        tilt_err.append(math.degrees(math.acos(max(-1.0, min(1.0, float(r[:, 2] @ rs[:, 2]))))))
+    return ManoeuvreReport(completed, t_cmd, float(max(tilt)), float(np.abs(p[sel, 2] - a['pos_sp'][sel, 2]).max()),
+                           dyaw, yaw_err, fwd, lat, speed, float(max(tilt_err)))
+
+
+def fly_yaw_turn(turn_rad: float, seed: int = 1, duration_s: float = 12.0, **kw):
+    """Hover, then command a heading turn_rad from the current heading setpoint with a level
+    attitude setpoint (control/attitude_setpoint with zero tilt: heading only, position hold
+    continues). Returns (sim, report)."""
+    sent = []
+
+    def command(s, t_cmd):
+        if not sent:           # once, like `ros2 topic pub --once`
+            sent.append(s.t)
+            s.ctrl.set_attitude_setpoint(s.t, quat_from_euler(0.0, 0.0, s.out.yaw_setpoint_rad + turn_rad))
+    sim, _, rep = _manoeuvre(seed, command, duration_s, **kw)
+    return sim, rep
+
+
+def fly_dash(speed_mps: float, dash_s: float, seed: int = 1, duration_s: float = 8.0, **kw):
+    """Hover, then fly forward (heading frame, control/velocity_setpoint with frame_id
+    base_link) at speed_mps, repeated at 10 Hz for dash_s; the setpoint then expires and the
+    position reached is held. Returns (sim, report)."""
+    def command(s, t_cmd):
+        k = int(round((s.t - t_cmd) * CONTROL_RATE_HZ))
+        if s.t - t_cmd < dash_s and k % 10 == 0:
+            s.ctrl.set_velocity_setpoint(s.t, (speed_mps, 0.0, 0.0), 0.0, frame='heading')
+    sim, _, rep = _manoeuvre(seed, command, duration_s, **kw)
+    return sim, rep

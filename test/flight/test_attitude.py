@@ -74,6 +74,49 @@ def test_attitude_error_is_the_rotation_vector_in_the_body_frame(axis):
     assert e[2] == pytest.approx(D(-10), abs=1e-9)
 
 
+def test_tilt_first_error_keeps_roll_and_pitch_apart_during_a_turn():
+    """The loops' error (A.tilt_first_error): for small errors the rotation vector (to first
+    order: products of the small angles differ), but a large
+    heading error (a commanded turn) leaves the tilt error on its own axes, where the rotation
+    vector of the whole error turns it by half the heading angle (45 deg at 90 deg)."""
+    small = quat_from_euler(D(2), D(-1.5), D(3))
+    assert np.allclose(A.tilt_first_error(small, quat_from_euler(0, 0, 0)),
+                       attitude_error(small, quat_from_euler(0, 0, 0)), atol=D(0.2))
+    q = quat_from_euler(D(3), 0.0, D(90))          # rolled 3 deg, heading 90 deg off
+    e = A.tilt_first_error(q, quat_from_euler(0, 0, 0))
+    assert np.allclose(e, [D(3), 0.0, D(90)], atol=D(0.01))
+    assert abs(attitude_error(q, quat_from_euler(0, 0, 0))[1]) > D(1.5)     # what it avoids
+    # the heading error wraps the short way round
+    e = A.tilt_first_error(quat_from_euler(0, D(4), D(-170)), quat_from_euler(0, 0, D(170)))
+    assert np.allclose(e, [0.0, D(4), D(20)], atol=D(0.01))
+
+
+def test_a_turn_does_not_cross_the_tilt_loops():
+    """With a 90 deg heading error and a pure roll error, the controller's moment demand is on
+    the roll axis (and yaw), not on pitch."""
+    c = FlightController(raw_config(**{'attitude.max_rate_rad_s': (5.0, 5.0, 0.5)}))
+    c.set_flight_mode(0.0, HOVER, HOVER)
+    c.set_yaw_setpoint(0.0, 0.0)
+    c.set_attitude_setpoint(0.0, quat_from_euler(0, 0, 0))
+    out = None
+    for k in range(3):
+        t = k * DT
+        c.add_imu(t, quat_from_euler(D(4), 0.0, D(90)), (0.0, 0.0, 0.0))
+        out = c.update(t)
+    assert out.wrench[1] < 0.0                              # the roll is corrected
+    assert abs(out.wrench[2]) < 0.05 * abs(out.wrench[1])    # and nothing leaks into pitch
+
+
+def test_cycle_average_keeps_its_own_copy_of_each_sample():
+    """A caller that reuses (mutates) its array after add() does not change the stored samples."""
+    avg = CycleAverage(1, 1.0, 2.0)
+    x = np.zeros(1)
+    for k in range(5):
+        x[0] = float(k)
+        avg.add(0.25 * k, x)
+    assert avg.value()[0] == pytest.approx(2.0, abs=1e-12)
+
+
 # ----------------------------------------------------------------------------- signs
 @pytest.mark.parametrize('axis,name', [(0, 'roll'), (1, 'pitch'), (2, 'yaw')])
 @pytest.mark.parametrize('sign', [1.0, -1.0])

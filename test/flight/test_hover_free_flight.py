@@ -3,14 +3,15 @@
 The graph's cores at the graph's rates (test/flight/hover_harness.py), deterministic (seeded
 sensor noise), from the plant's launch cradle 1 m up with the identified hover design
 (config/control_attitude.yaml: roll on the raw IMU sample routed to the antisymmetric tilt,
-yaw routed to the split-cycle differential, pitch on the cycle average; wing_sync with
-split-cycle roll at 90 deg). What it achieves, measured (docs/flight_control.md, "Hover
-design"; bench/report_hover.py): with the graph timing the gains were tuned on (mixing on the
-mode manager's 100 Hz tick, wing_sync at 250 Hz: TICK) a bounded hover, altitude within a few
-cm, with a residual roll/yaw oscillation (tilt median ~3 deg, peaks ~13 deg) -- NOT issue 5's +-5 deg;
-with today's event-driven graph (mixing on arrival, wing_sync per sample: the harness
-default) the same gains roll/yaw past 60 deg after 4-9 s. The must-show and the event-driven
-hover are strict xfails below; the other tests pin what does work.
+yaw routed to the split-cycle differential and slow, pitch on the cycle average; wing_sync
+with split-cycle roll at 90 deg), in today's event-driven graph timing (the harness default:
+the mode manager mixes each demand on arrival, wing_sync commands per sample). What it
+achieves, measured (docs/flight_control.md, "Hover design"; bench/report_hover.py): 30 s of
+hover with the cycle-averaged tilt within 5 deg and the altitude within 3 cm, but heading
+excursions of 4.5-6 deg, so the full attitude error (tilt and heading together) peaks at
+4.6-6.4 deg: issue 5's must-show stays a strict xfail. 5 ms of added command latency is
+tolerated; with the earlier graph timing (mixing on the 100 Hz tick: 10 ms more latency) the
+same gains diverge: a strict xfail too.
 """
 import math
 
@@ -20,15 +21,17 @@ import pytest
 from flight.hover_harness import fly_hover, standard_take_off
 from tiltwing_control.attitude import quat_to_euler
 
-HOVER_S = 4.0
-#: the graph timing the gains were tuned on (see the module docstring)
+#: issue 5's hover duration (about 20-35 s of wall time on the 2-core CI machine)
+HOVER_S = 30.0
+#: the graph timing before it became event-driven (see the module docstring)
 TICK = {'mix_on_arrival': False, 'sync_rate_hz': 250.0}
 
 
 @pytest.fixture(scope='module')
 def hover_flight():
-    # Take-off from the cradle, SETTLE_S, then HOVER_S of hover (stopped if the tilt passes 60 deg).
-    return fly_hover(HOVER_S, seed=1, **TICK)
+    # Take-off from the cradle, SETTLE_S, then HOVER_S of hover (stopped if the tilt passes 60 deg),
+    # in the event-driven graph timing (the harness default).
+    return fly_hover(HOVER_S, seed=1)
 
 
 def test_same_seed_same_flight():
@@ -97,34 +100,51 @@ def test_cradle_take_off_holds_level_then_lets_go_at_lift():
     assert rel is not None and 0.3 < rel < 1.5
 
 
-def test_hover_stays_bounded_after_take_off(hover_flight):
-    """What the identified design achieves (TICK timing): the flight completes (never past 60 deg), the
-    cycle-averaged tilt stays within 20 deg and the altitude within 5 cm over HOVER_S after
-    the settling time, with the PLL locked throughout. (The old routing -- roll on the
-    differential, every axis on the cycle average -- rolled past 60 deg within a second.)"""
+def test_hover_holds_tilt_within_5_deg_and_altitude_within_5_cm_for_30_s(hover_flight):
+    """The tilt and altitude part of issue 5's must-show, met: over HOVER_S (30 s) after the
+    settling time the flight completes, the cycle-averaged body axis stays within 5 deg of the
+    setpoint's and the cycle-averaged altitude within 5 cm, with the PLL locked throughout.
+    (The previous gains, tuned on the tick timing, rolled past 60 deg after 4-9 s in this graph.)"""
     sim, rep = hover_flight
     assert rep.completed, rep
     assert rep.window_s[1] - rep.window_s[0] >= HOVER_S - 0.02
-    assert rep.max_tilt_error_deg < 20.0, rep
-    assert rep.max_altitude_error_m < 0.05, rep
+    assert rep.max_tilt_error_deg <= 5.0, rep
+    assert rep.max_altitude_error_m <= 0.05, rep
     assert rep.locked_fraction == 1.0, rep
 
 
-@pytest.mark.xfail(strict=True, reason='issue 5 must-show not achieved: a residual roll/yaw oscillation '
-                   '(peaks ~13 deg) remains (docs/flight_control.md, "Hover design")')
+def test_hover_holds_position_and_heading_roughly(hover_flight):
+    """Position hold and heading hold work over the 30 s: within 10 cm and 10 deg."""
+    _, rep = hover_flight
+    assert rep.max_horizontal_error_m < 0.10, rep
+    assert rep.max_yaw_error_deg < 10.0, rep
+
+
+@pytest.mark.xfail(strict=True, reason='issue 5 must-show not achieved: tilt within 5 deg, but heading excursions of '
+                   '4.5-6 deg (the yaw loop is slow: it acts through the roll loop) make the full attitude error '
+                   'peak at 4.6-6.4 deg over 30 s (docs/flight_control.md, "Hover design")')
 def test_must_show_hover_within_5_deg_and_5_cm(hover_flight):
-    """Issue 5: hover within +-5 deg of attitude and +-5 cm of altitude (cycle-averaged) after
-    take-off. Checked over the first HOVER_S s (it already fails there; the 30 s flight is
-    bench/report_hover.py). When this passes, extend it to the 30 s of the issue."""
+    """Issue 5: hover within +-5 deg of attitude (the whole rotation, heading included) and
+    +-5 cm of altitude, cycle-averaged, for 30 s after take-off."""
     _, rep = hover_flight
     assert rep.completed
     assert rep.max_attitude_error_deg <= 5.0 and rep.max_altitude_error_m <= 0.05, rep
 
 
-@pytest.mark.xfail(strict=True, reason='the gains have no margin for the event-driven graph: with ~10 ms less command '
-                   'latency the roll/yaw oscillation grows (median tilt 8-17 deg, past 60 deg after 4-9 s; '
-                   'docs/flight_control.md, "Hover design")')
-def test_hover_stays_bounded_in_the_event_driven_graph():
-    """The same bounded hover with today's graph timing (the harness default)."""
-    _, rep = fly_hover(HOVER_S, seed=1)
+def test_hover_tolerates_5_ms_of_command_latency():
+    """Robustness against the transport delay the harness does not otherwise model: with each
+    wrench demand reaching the mode manager 5 ms late the hover still completes 10 s with the
+    tilt within 10 deg and the altitude within 5 cm (measured margin: 8 ms diverges for two of
+    three seeds, 10 ms for all; docs/flight_control.md)."""
+    _, rep = fly_hover(10.0, seed=1, command_latency_s=0.005)
+    assert rep.completed, rep
+    assert rep.max_tilt_error_deg < 10.0 and rep.max_altitude_error_m < 0.05, rep
+
+
+@pytest.mark.xfail(strict=True, reason='no margin for ~10 ms more latency: with the earlier tick timing the gains '
+                   'tuned for the event-driven graph roll/yaw past 60 deg after 5-7 s (docs/flight_control.md)')
+def test_hover_stays_bounded_with_the_earlier_tick_timing():
+    """The same hover with the graph timing before it became event-driven (mixing on the
+    100 Hz tick, wing_sync at 250 Hz): a robustness check against command latency."""
+    _, rep = fly_hover(10.0, seed=1, **TICK)
     assert rep.completed and rep.max_tilt_error_deg < 20.0 and rep.max_altitude_error_m < 0.05, rep

@@ -32,8 +32,10 @@ either, so the D term acts on the measurement without amplifying the oscillation
 cascade at f, 2f, ... (``filter.kind: notch``, less delay, only the tuned harmonics) and
 raw samples (``none``) are the alternatives (``FilterConfig``).
 
-Measured in free-flight simulation (docs/flight_control.md): pitch, altitude and thrust are
-controlled; roll is not stabilisable by differential throttle in the current plant.
+Measured in free-flight simulation (docs/flight_control.md, "Hover design"): with the
+identified routing (``rate.output_matrix``) and config/control_attitude.yaml the robot hovers
+30 s with the tilt within 5 deg and the altitude within 3 cm, and flies a yaw turn and a dash;
+the heading error (up to ~6 deg) and the latency margin are what is still missing.
 """
 
 from __future__ import annotations
@@ -157,6 +159,30 @@ def attitude_error(q, q_sp) -> np.ndarray:
     return v * (angle / s)
 
 
+def tilt_first_error(q, q_sp) -> np.ndarray:
+    """Attitude error with the tilt and the heading separated (body frame, rad).
+
+    x, y: the rotation vector from the setpoint's thrust axis to the body's, taken at the
+    body's own heading; z: the heading error. Equal to ``attitude_error`` to first order,
+    but a large heading error (a commanded turn) does not rotate the tilt error between
+    roll and pitch, as the rotation vector of the whole error does (half the heading
+    angle: 45 deg for a 90 deg turn), which would hand each tilt loop the other's error.
+    """
+    r_sp = quat_to_matrix(q_sp)
+    b3 = r_sp[:, 2]
+    yaw = yaw_of(q)
+    b1c = np.array([math.cos(yaw), math.sin(yaw), 0.0])
+    b2 = np.cross(b3, b1c)
+    n = float(np.linalg.norm(b2))
+    if n < 1e-6:               # setpoint thrust axis horizontal: no heading to hold
+        return attitude_error(q, q_sp)
+    b2 /= n
+    q_tilt = matrix_to_quat(np.column_stack([np.cross(b2, b3), b2, b3]))
+    e = attitude_error(q, q_tilt)
+    e[2] = wrap_pi(yaw - yaw_of(q_sp))
+    return e
+
+
 # ============================================================================ filters
 class CycleAverage:
     """Sliding mean over the last ``window_s`` of an irregularly sampled vector signal.
@@ -198,7 +224,7 @@ class CycleAverage:
         return self._buf[-1][1].copy() if self._buf else None
 
     def add(self, t: float, x) -> None:
-        x = np.asarray(x, dtype=float).reshape(self.dim)
+        x = np.array(x, dtype=float).reshape(self.dim)     # a copy: a caller may reuse its array
         if self._buf and t <= self._buf[-1][0]:
             if t == self._buf[-1][0]:
                 self._buf[-1] = (t, x)
@@ -1049,11 +1075,11 @@ class FlightController:
             thrust = min(max(thrust, lo), hi)
 
         # ---------------------------------------------------------- attitude loop
-        err = attitude_error(q, q_sp)
+        err = tilt_first_error(q, q_sp)
         raw_w = np.array(c.filter.raw_weight)
         w_loop = w
         if self._imu_raw is not None and np.any(raw_w > 0.0):
-            err = (1.0 - raw_w) * err + raw_w * attitude_error(self._imu_raw[0], q_sp)
+            err = (1.0 - raw_w) * err + raw_w * tilt_first_error(self._imu_raw[0], q_sp)
             w_loop = (1.0 - raw_w) * w + raw_w * self._imu_raw[1]
         kp_att = np.array(c.attitude.kp_per_s)
         rmax = np.array(c.attitude.max_rate_rad_s)
