@@ -82,3 +82,46 @@ class Recorder:
 
 def finite(*values):
     return all(math.isfinite(float(v)) for v in values)
+
+
+# ------------------------------------------------------------------ DDS test helpers
+def stamp_s(header) -> float:
+    """A std_msgs/Header stamp in seconds."""
+    return header.stamp.sec + 1e-9 * header.stamp.nanosec
+
+
+def set_param(node, target, name, value):
+    """Set one parameter of node `target` through its set_parameters service; the result."""
+    from rcl_interfaces.msg import Parameter
+    from rcl_interfaces.srv import SetParameters
+    from rostest_util import wait_for
+    cli = node.create_client(SetParameters, f'{target}/set_parameters')
+    assert cli.wait_for_service(timeout_sec=30.0)
+    fut = cli.call_async(SetParameters.Request(parameters=[Parameter(name=name, value=to_msg_value(value))]))
+    wait_for(fut.done, 20, what=f'set {name}')
+    return fut.result().results[0]
+
+
+def node_status(diag, name):
+    """[(stamp s, level int, message, {key: value})] of the /diagnostics status `name` recorded by `diag`."""
+    out = []
+    for arr in diag.snapshot():
+        for s in arr.status:
+            if s.name == name:
+                level = s.level[0] if isinstance(s.level, (bytes, bytearray)) else int(s.level)
+                out.append((stamp_s(arr.header), level, s.message, {kv.key: kv.value for kv in s.values}))
+    return out
+
+
+def request_hover(set_mode, timeout_s: float = 40.0):
+    """Ask mode_manager/set_mode for HOVER until it is accepted (a guard may not be met yet)."""
+    from rostest_util import wait_for
+    from tiltwing_msgs.msg import FlightMode
+    from tiltwing_msgs.srv import SetMode
+    assert set_mode.wait_for_service(timeout_sec=30.0)
+
+    def hover():
+        fut = set_mode.call_async(SetMode.Request(mode=FlightMode.HOVER))
+        wait_for(fut.done, 10, what='set_mode')
+        return fut.result().accepted
+    wait_for(hover, timeout_s, what='HOVER accepted')

@@ -9,30 +9,16 @@ import re
 
 import pytest
 
-from robustness.robust_util import Recorder, to_msg_value
+from robustness.robust_util import Recorder, node_status, request_hover, set_param, stamp_s
 from rostest_util import WrenchStream, wait_for
 
 pytestmark = pytest.mark.ros
 
 from diagnostic_msgs.msg import DiagnosticArray  # noqa: E402
 from geometry_msgs.msg import WrenchStamped  # noqa: E402
-from rcl_interfaces.msg import Parameter  # noqa: E402
-from rcl_interfaces.srv import SetParameters  # noqa: E402
 from tiltwing_msgs.msg import FlightMode, WingSync  # noqa: E402
 from tiltwing_msgs.srv import SetMode  # noqa: E402
 from tiltwing_common import qos  # noqa: E402
-
-
-def stamp_s(h):
-    return h.stamp.sec + 1e-9 * h.stamp.nanosec
-
-
-def set_param(node, target, name, value):
-    cli = node.create_client(SetParameters, f'{target}/set_parameters')
-    assert cli.wait_for_service(timeout_sec=30.0)
-    fut = cli.call_async(SetParameters.Request(parameters=[Parameter(name=name, value=to_msg_value(value))]))
-    wait_for(fut.done, 20, what=f'set {name}')
-    return fut.result().results[0]
 
 
 def injected(diag):
@@ -47,13 +33,7 @@ def injected(diag):
 
 def sync_health(diag):
     """[(stamp, level, message, values)] of wing_sync's own /diagnostics status."""
-    out = []
-    for arr in diag.snapshot():
-        for s in arr.status:
-            if s.name == 'wing_sync':
-                out.append((stamp_s(arr.header), s.level[0] if isinstance(s.level, bytes) else s.level,
-                            s.message, {kv.key: kv.value for kv in s.values}))
-    return out
+    return node_status(diag, 'wing_sync')
 
 
 def test_dropout_unlocks_the_pll_and_it_relocks_after(ros_graph):
@@ -69,13 +49,7 @@ def test_dropout_unlocks_the_pll_and_it_relocks_after(ros_graph):
     g.spin()
     stream = WrenchStream(wrench).start()
     try:
-        assert set_mode.wait_for_service(timeout_sec=30.0)
-
-        def hover():
-            fut = set_mode.call_async(SetMode.Request(mode=FlightMode.HOVER))
-            wait_for(fut.done, 10, what='set_mode')
-            return fut.result().accepted
-        wait_for(hover, 40, what='HOVER accepted')
+        request_hover(set_mode)
         wait_for(lambda: sync.snapshot() and sync.snapshot()[-1].locked, 60, what='wing_sync locked')
         sync.clear()
         r = set_param(node, '/sim', 'fault_command', 'dropout:left/1.0')
@@ -193,13 +167,7 @@ def test_a_weak_motor_is_reported_by_wing_sync_and_the_lock_holds(ros_graph):
     g.spin()
     stream = WrenchStream(wrench).start()
     try:
-        assert set_mode.wait_for_service(timeout_sec=30.0)
-
-        def hover():
-            fut = set_mode.call_async(SetMode.Request(mode=FlightMode.HOVER))
-            wait_for(fut.done, 10, what='set_mode')
-            return fut.result().accepted
-        wait_for(hover, 40, what='HOVER accepted')
+        request_hover(set_mode)
         wait_for(lambda: sync.snapshot() and sync.snapshot()[-1].locked, 60, what='wing_sync locked')
         assert all(h[3]['weak_motor'] == 'none' for h in sync_health(diag)), sync_health(diag)
         assert set_param(node, '/sim', 'fault_command', 'weak_motor:left:0.7').successful

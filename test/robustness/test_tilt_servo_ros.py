@@ -12,15 +12,13 @@ import threading
 
 import pytest
 
-from robustness.robust_util import Recorder, to_msg_value
+from robustness.robust_util import Recorder, node_status, request_hover, set_param, stamp_s
 from rostest_util import WrenchStream, wait_for
 
 pytestmark = pytest.mark.ros
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus  # noqa: E402
 from geometry_msgs.msg import WrenchStamped  # noqa: E402
-from rcl_interfaces.msg import Parameter  # noqa: E402
-from rcl_interfaces.srv import SetParameters  # noqa: E402
 from sensor_msgs.msg import JointState  # noqa: E402
 from std_msgs.msg import Float64MultiArray  # noqa: E402
 from tiltwing_msgs.msg import FlightMode  # noqa: E402
@@ -32,26 +30,9 @@ CFG = ServoMonitorConfig()        # the defaults config/control.yaml sets (test_
 PITCH_NM = 0.003
 
 
-def stamp_s(h):
-    return h.stamp.sec + 1e-9 * h.stamp.nanosec
-
-
-def set_param(node, target, name, value):
-    cli = node.create_client(SetParameters, f'{target}/set_parameters')
-    assert cli.wait_for_service(timeout_sec=30.0)
-    fut = cli.call_async(SetParameters.Request(parameters=[Parameter(name=name, value=to_msg_value(value))]))
-    wait_for(fut.done, 20, what=f'set {name}')
-    return fut.result().results[0]
-
-
 def mm_status(diag):
     """[(stamp, level, message, values)] of the mode manager's own status."""
-    out = []
-    for arr in diag.snapshot():
-        for s in arr.status:
-            if s.name == 'mode_manager':
-                out.append((stamp_s(arr.header), s.level, s.message, {kv.key: kv.value for kv in s.values}))
-    return out
+    return node_status(diag, 'mode_manager')
 
 
 def injected_at(diag, key):
@@ -122,13 +103,7 @@ def test_stuck_left_tilt_is_reported_pinned_and_released(ros_graph):
         return list(m[-1].data) if m else None
 
     try:
-        assert set_mode.wait_for_service(timeout_sec=30.0)
-
-        def hover():
-            fut = set_mode.call_async(SetMode.Request(mode=FlightMode.HOVER))
-            wait_for(fut.done, 10, what='set_mode')
-            return fut.result().accepted
-        wait_for(hover, 40, what='HOVER accepted')
+        request_hover(set_mode)
         wait_for(lambda: mode.snapshot() and mode.snapshot()[-1].mode == FlightMode.HOVER
                  and mode.snapshot()[-1].target_mode == FlightMode.HOVER, 60, what='HOVER reported')
         # healthy: a pitch demand tilts both units forward, the monitor says ok
@@ -138,7 +113,7 @@ def test_stuck_left_tilt_is_reported_pinned_and_released(ros_graph):
                  what='tilt feedback seen by the mode manager')
         st = mm_status(diag)[-1]
         assert st[3]['tilt_servo_left'] == 'ok' and st[3]['tilt_servo_right'] == 'ok', st
-        assert st[3]['pinned_actuators'] == 'none' and st[1] == DiagnosticStatus.OK, st
+        assert st[3]['pinned_actuators'] == 'none' and st[1] == DiagnosticStatus.OK[0], st
         # back to the trim, then the left servo sticks there
         stream.torque_nm = (0.0, 0.0, 0.0)
         wait_for(lambda: max(abs(v) for v in last_tilt()) < 1e-3, 30, what='tilts back at the trim')
@@ -154,7 +129,7 @@ def test_stuck_left_tilt_is_reported_pinned_and_released(ros_graph):
                        30, what='the mode manager reporting the left tilt servo')
         t_det, level, message, values = det
         assert values['tilt_servo_left'] == 'stuck' and values['tilt_servo_right'] == 'ok', det
-        assert level == DiagnosticStatus.ERROR and 'tilt servo left stuck' in message, det
+        assert level == DiagnosticStatus.ERROR[0] and 'tilt servo left stuck' in message, det
         assert values['pinned_actuators'].startswith('tilt_left='), det
         pin = float(values['pinned_actuators'].split('=')[1])
         assert abs(pin) < 0.01                          # where it stuck
@@ -218,7 +193,7 @@ def test_stuck_left_tilt_is_reported_pinned_and_released(ros_graph):
         # (the level may still be WARN for another reason: on a loaded machine the PLL's status
         # can go stale for a moment, which degrades HOVER; the servo's part is gone)
         assert rec[3]['pinned_actuators'] == 'none' and 'tilt servo' not in rec[2], rec
-        assert rec[1] != DiagnosticStatus.ERROR, rec
+        assert rec[1] != DiagnosticStatus.ERROR[0], rec
         wait_for(lambda: min(last_tilt()) > 0.1 and abs(last_tilt()[0] - last_tilt()[1]) < 0.02, 30,
                  what='both tilts sharing the pitch again')
     finally:
