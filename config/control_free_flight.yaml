@@ -9,3 +9,8 @@
     sync.roll_actuation: split_cycle
     sync.split_cycle_phase_rad: 1.5707963267948966     # 90 deg: the free-flight phase
     sync.split_cycle_gain: 10.0                        # amplitude per unit of (u_l-u_r)/2
+# The mode manager's take-off ramp of the free-flight harness the gains were tuned with: a
+# 1 s ramp leaves the attitude loops a different start (docs/flight_control.md).
+/**/mode_manager:
+  ros__parameters:
+    modes.spin_up_s: 0.5

@@ -1,4 +1,5 @@
-"""flight_control:=true gives wing_sync the free-flight split-cycle settings, and only then."""
+"""flight_control:=true gives wing_sync the free-flight split-cycle settings and the mode manager
+the harness's take-off ramp, and only then."""
 from pathlib import Path
 
 import yaml
@@ -14,7 +15,7 @@ def overlay():
 
 def test_overlay_sets_valid_wing_sync_parameters_only():
     doc = overlay()
-    assert list(doc) == ['/**/wing_sync']
+    assert sorted(doc) == ['/**/mode_manager', '/**/wing_sync']
     params = doc['/**/wing_sync']['ros__parameters']
     specs = {s.name: s for s in WING_SYNC}
     names = set(specs)
@@ -39,6 +40,16 @@ def test_flight_launch_loads_it_with_flight_control_only():
     for flight_control, expected in (('true', True), ('false', False)):
         acts = lx.load(path, {'flight_control': flight_control})
         files = {a.name: [c for c in a.command('python') if c.endswith('.yaml')] for a in acts}
-        assert any(f.endswith('control_free_flight.yaml') for f in files['wing_sync']) is expected
-        others = [f for name, fs in files.items() if name != 'wing_sync' for f in fs]
+        for name in ('wing_sync', 'mode_manager'):
+            assert any(f.endswith('control_free_flight.yaml') for f in files[name]) is expected, name
+        others = [f for name, fs in files.items() if name not in ('wing_sync', 'mode_manager') for f in fs]
         assert not any(f.endswith('control_free_flight.yaml') for f in others)
+
+
+def test_overlay_gives_the_mode_manager_a_valid_take_off_ramp():
+    from tiltwing_control.config import MODE_MANAGER, mode_manager_configs
+    params = overlay()['/**/mode_manager']['ros__parameters']
+    names = {s.name for s in MODE_MANAGER}
+    assert set(params) <= names
+    _, modes = mode_manager_configs(params)
+    assert modes.spin_up_s == params['modes.spin_up_s'] == 0.5

@@ -28,9 +28,14 @@
       <param from="$(find-pkg-share tiltwing_control)/config/control_free_flight.yaml"/>
       <param name="realtime_priority" value="$(var realtime_priority)"/>
     </node>
-    <node pkg="tiltwing_control" exec="mode_manager" name="mode_manager" output="screen">
+    <node pkg="tiltwing_control" exec="mode_manager" name="mode_manager" output="screen" unless="$(var flight_control)">
       <param from="$(find-pkg-share tiltwing_control)/config/control.yaml"/>
       <param from="$(find-pkg-share tiltwing_control)/config/control_$(var plant).yaml"/>
+    </node>
+    <node pkg="tiltwing_control" exec="mode_manager" name="mode_manager" output="screen" if="$(var flight_control)">
+      <param from="$(find-pkg-share tiltwing_control)/config/control.yaml"/>
+      <param from="$(find-pkg-share tiltwing_control)/config/control_$(var plant).yaml"/>
+      <param from="$(find-pkg-share tiltwing_control)/config/control_free_flight.yaml"/>
     </node>
     <node pkg="tiltwing_control" exec="dihedral_servo" name="dihedral_servo" output="screen">
       <param from="$(find-pkg-share tiltwing_control)/config/control.yaml"/>

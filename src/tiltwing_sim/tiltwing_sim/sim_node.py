@@ -51,6 +51,9 @@ NODE_PARAMS = [
               'nodes on use_sim_time; each of them pays for every message)', 1.0, 10000.0, dynamic=False),
     ParamSpec('command_timeout_s', 0.5, 'stop the motors when no motor command arrived for this long '
               '(simulated time), s', 0.01, 60.0),
+    ParamSpec('initial_height_m', 0.0, 'free flight: start with the body this high above the odom origin '
+              '(0: the plant default, at the origin or resting on the landing gear), m', 0.0, 100.0,
+              dynamic=False),
     ParamSpec('odom_frame', 'odom', 'frame of sim/odom', dynamic=False),
     ParamSpec('base_frame', 'base_link', 'body frame (REP-103)', dynamic=False),
 ]
@@ -86,6 +89,9 @@ class SimNode(Node):
         self.p = declare(self, NODE_PARAMS + FAULT_PARAMS + phys_specs, on_change=self._on_change)
         self.plant = Plant(SimParams.from_flat({k: self.p[k] for k in self._phys_names}))
         self.dt_s = self.plant.params.dt_s
+        if self.p['initial_height_m'] > 0.0:
+            # in the air, e.g. held by the launch cradle (the free-flight harness starts 1 m up)
+            self.plant.reset(position_m=(0.0, 0.0, float(self.p['initial_height_m'])))
         try:
             self._fault_schedule = faults_mod.parse_schedule(self.p['fault_schedule'])
         except ValueError as exc:
