@@ -44,14 +44,20 @@ def _locked_rig(sample_rate_hz: float):
             plant.step(cmd, (0.0, 0.0))
             if (i + 1) % every:
                 continue
-            t = plant.time_s
-            out = plant.output(detail=False)
-            for k in (0, 1):
-                est[k].update(t, float(out.flap_measured_rad[k]))
-            st = sync.update(t, est[0].estimate(t), est[1].estimate(t), [THROTTLE, THROTTLE], enabled=True)
+            st = _sample(plant, est, sync)
             cmd = list(st.motor)
         _LOCKED[sample_rate_hz] = (plant, est, sync, cmd, bool(st and st.locked))
     return copy.deepcopy(_LOCKED[sample_rate_hz])
+
+
+def _sample(plant, est, sync, enabled: bool = True):
+    """One wing-angle sample of the plant's measured angles into both estimators and the
+    synchroniser (at the fixed throttle), as wing_sync does per sample; its status."""
+    t = plant.time_s
+    out = plant.output(detail=False)
+    for k in (0, 1):
+        est[k].update(t, float(out.flap_measured_rad[k]))
+    return sync.update(t, est[0].estimate(t), est[1].estimate(t), [THROTTLE, THROTTLE], enabled=enabled)
 
 
 def _advance(plant, est, sync, cmd, duration_s, every):
@@ -59,12 +65,7 @@ def _advance(plant, est, sync, cmd, duration_s, every):
         plant.step(cmd, (0.0, 0.0))
         if (i + 1) % every:
             continue
-        t = plant.time_s
-        out = plant.output(detail=False)
-        for k in (0, 1):
-            est[k].update(t, float(out.flap_measured_rad[k]))
-        cmd = list(sync.update(t, est[0].estimate(t), est[1].estimate(t), [THROTTLE, THROTTLE],
-                               enabled=True).motor)
+        cmd = list(_sample(plant, est, sync).motor)
     return cmd
 
 
@@ -156,11 +157,7 @@ def weak_motor_roll(scale: float, synchronise: bool = True, settle_s: float = 2.
             roll.append(float(np.sum(plant.output().aero_torque_body_nm[:, 0])))
         if round(plant.time_s / plant.dt_s) % every:
             continue
-        t = plant.time_s
-        out = plant.output(detail=False)
-        for k in (0, 1):
-            est[k].update(t, float(out.flap_measured_rad[k]))
-        st = sync.update(t, est[0].estimate(t), est[1].estimate(t), [THROTTLE, THROTTLE], enabled=synchronise)
+        st = _sample(plant, est, sync, enabled=synchronise)
         cmd = list(st.motor)
     return {'mean_roll_nm': float(np.mean(roll)), 'locked': bool(st.locked),
             'frequency_hz': (float(st.left_frequency_hz), float(st.right_frequency_hz))}
