@@ -1,6 +1,7 @@
 """Closed-loop free flight through the whole graph over real DDS: free_flight.launch.xml (the
 simulated body 1 m up in its launch cradle, attitude_controller, mode_manager, wing_sync,
-dihedral_servo), HOVER requested through mode_manager/set_mode as a person would. The plant
+dihedral_servo), HOVER requested through mode_manager/set_mode and then a 90 deg heading on
+control/attitude_setpoint (once, as `ros2 topic pub --once` would), as a person would. The plant
 runs at a quarter of real time (the launch file's default) with every node on its clock, so
 the graph's command latency is small in simulated time on a loaded 2-core machine.
 
@@ -20,6 +21,7 @@ pytestmark = pytest.mark.ros
 
 HOVER_S = 12.0          # simulated seconds recorded after the HOVER request
 SETTLE_S = 3.0          # take-off and release from the cradle
+TURN_S = 12.0           # simulated seconds after the heading command (the yaw loop is slow: ~0.2 rad/s)
 GRAPH = ['attitude_controller', 'dihedral_servo', 'mode_manager', 'sim', 'wing_sync']
 
 
@@ -36,7 +38,13 @@ def cycle_mean_tilt_deg(t, quats, period_s=0.1):
     return np.asarray(t)[win // 2: win // 2 + len(tilt)], tilt
 
 
-def test_free_flight_hover_through_the_graph(ros_graph):
+def heading_deg(q):
+    x, y, z, w = q
+    return math.degrees(math.atan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z)))
+
+
+def test_free_flight_hover_and_turn_through_the_graph(ros_graph):
+    from geometry_msgs.msg import QuaternionStamped
     from nav_msgs.msg import Odometry
     from tiltwing_common import qos
     from tiltwing_msgs.msg import FlightMode, WingSync
@@ -73,6 +81,26 @@ def test_free_flight_hover_through_the_graph(ros_graph):
     assert np.all(tilt[flying] < 20.0), tilt[flying].max()
     locked = [m.locked for m in sync.snapshot() if stamp_s(m.header) > t_req + SETTLE_S]
     assert locked and np.mean(locked) > 0.9
+    # a 90 deg heading, sent once: the robot turns while it keeps its altitude, upright
+    turn = node.create_publisher(QuaternionStamped, 'control/attitude_setpoint', qos.COMMAND)
+    sp = QuaternionStamped()
+    sp.header.frame_id = 'odom'
+    sp.quaternion.z, sp.quaternion.w = math.sin(math.pi / 4), math.cos(math.pi / 4)
+    turn.publish(sp)
+    t_turn = stamp_s(odom.snapshot()[-1].header)
+    wait_for(lambda: stamp_s(odom.snapshot()[-1].header) >= t_turn + TURN_S, 60 + 8 * TURN_S,
+             what=f'{TURN_S:g} s of the turn')
+    msgs = [m for m in odom.snapshot() if stamp_s(m.header) >= t_turn]
+    tt = np.array([stamp_s(m.header) for m in msgs])
+    qs = [(m.pose.pose.orientation.x, m.pose.pose.orientation.y, m.pose.pose.orientation.z,
+           m.pose.pose.orientation.w) for m in msgs]
+    heading = np.array([heading_deg(q) for q in qs])
+    _, tilt_turn = cycle_mean_tilt_deg(tt, qs)
+    zt = np.array([m.pose.pose.position.z for m in msgs])
+    print(f'turn: heading {heading[0]:.1f} -> {heading[-1]:.1f} deg in {TURN_S:g} s, cycle-mean tilt max '
+          f'{tilt_turn.max():.1f} deg, altitude {zt.min():.3f}..{zt.max():.3f} m')
+    assert heading[-1] > 60.0 and np.all(heading < 110.0), (heading[0], heading[-1], heading.max())
+    assert np.all(np.abs(zt - 1.0) < 0.05) and np.all(tilt_turn < 20.0)
     codes = ros_graph.stop_processes()
     for label in GRAPH:
         assert codes[label] == 0, (label, codes[label], ros_graph.output(label)[-2000:])
