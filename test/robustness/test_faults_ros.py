@@ -36,10 +36,12 @@ def sync_health(diag):
     return node_status(diag, 'wing_sync')
 
 
-def test_dropout_unlocks_the_pll_and_it_relocks_after(ros_graph):
-    g = ros_graph
+def hovering_graph(g, client):
+    """The flight graph on the rig from its launch file, a client node recording
+    wing_sync/status, /diagnostics and flight_mode, a wrench stream, HOVER requested and the
+    PLL locked. Returns (node, sync, diag, mode, stream); the caller stops the stream."""
     g.launch('tiltwing_control', 'flight.launch.xml', plant='sim')
-    node = g.node('fault_client')
+    node = g.node(client)
     sync, diag, mode = Recorder(), Recorder(), Recorder()
     node.create_subscription(WingSync, 'wing_sync/status', sync, qos.STATUS)
     node.create_subscription(DiagnosticArray, '/diagnostics', diag, 50)
@@ -51,6 +53,16 @@ def test_dropout_unlocks_the_pll_and_it_relocks_after(ros_graph):
     try:
         request_hover(set_mode)
         wait_for(lambda: sync.snapshot() and sync.snapshot()[-1].locked, 60, what='wing_sync locked')
+    except BaseException:
+        stream.stop()
+        raise
+    return node, sync, diag, mode, stream
+
+
+def test_dropout_unlocks_the_pll_and_it_relocks_after(ros_graph):
+    g = ros_graph
+    node, sync, diag, mode, stream = hovering_graph(g, 'fault_client')
+    try:
         sync.clear()
         r = set_param(node, '/sim', 'fault_command', 'dropout:left/1.0')
         assert r.successful, r.reason
@@ -157,18 +169,8 @@ def test_a_weak_motor_is_reported_by_wing_sync_and_the_lock_holds(ros_graph):
     """weak_motor:left:0.7 in HOVER on the rig: wing_sync's health names the left motor, and
     its learnt mismatch trim holds the lock while the fault lasts."""
     g = ros_graph
-    g.launch('tiltwing_control', 'flight.launch.xml', plant='sim')
-    node = g.node('weak_client')
-    sync, diag = Recorder(), Recorder()
-    node.create_subscription(WingSync, 'wing_sync/status', sync, qos.STATUS)
-    node.create_subscription(DiagnosticArray, '/diagnostics', diag, 50)
-    wrench = node.create_publisher(WrenchStamped, 'control/wrench_command', qos.COMMAND)
-    set_mode = node.create_client(SetMode, 'mode_manager/set_mode')
-    g.spin()
-    stream = WrenchStream(wrench).start()
+    node, sync, diag, _, stream = hovering_graph(g, 'weak_client')
     try:
-        request_hover(set_mode)
-        wait_for(lambda: sync.snapshot() and sync.snapshot()[-1].locked, 60, what='wing_sync locked')
         assert all(h[3]['weak_motor'] == 'none' for h in sync_health(diag)), sync_health(diag)
         assert set_param(node, '/sim', 'fault_command', 'weak_motor:left:0.7').successful
         truth = wait_for(lambda: [d for _, d in injected(diag) if 'weak_motor.left' in d], 20,
