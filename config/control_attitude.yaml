@@ -26,11 +26,12 @@
     # Gains from the free-flight identification (bench/identify_free_flight.py, docs/flight_control.md
     # "Hover design"), retuned for the event-driven graph (session 4): with the mixer's hover slopes
     # they give antisymmetric tilt = 0.3 rad per rad of roll + 0.01 s x roll rate, symmetric tilt =
-    # -(0.28 pitch + 0.023 s x pitch rate), split-cycle differential = 0.0046 per rad of yaw +
-    # 0.0023 s x yaw rate (yaw acts through the roll loop, so it must be the slower loop).
+    # -(0.28 pitch + 0.023 s x pitch rate), split-cycle differential = 0.0063 per rad of yaw +
+    # 0.0032 s x yaw rate (yaw acts through the roll loop, so it must be the slower loop; session 5
+    # raised the yaw rate P 8 -> 11 for the latency margin, docs/flight_control.md "Session 5").
     attitude.kp_per_s: [30.0, 12.0, 2.0]                   # attitude loop gain [roll, pitch, yaw]: rate setpoint per rad of error, 1/s
     attitude.max_rate_rad_s: [50.0, 20.0, 1.0]             # rate setpoint limit [roll, pitch, yaw], rad/s (yaw: turns at <= 1 rad/s)
-    rate.kp_per_s: [9.0, 8.0, 8.0]                         # rate loop P [roll, pitch, yaw]: angular acceleration per rad/s of error, 1/s
+    rate.kp_per_s: [9.0, 8.0, 11.0]                        # rate loop P [roll, pitch, yaw]: angular acceleration per rad/s of error, 1/s
     rate.ki_per_s2: [9.0, 0.0, 0.0]                        # rate loop I [roll, pitch, yaw], 1/s^2
     rate.kd: [0.0, 0.0, 0.0]                               # rate loop D on the measured angular acceleration [roll, pitch, yaw], -
     rate.torque_limit_nm: [0.01, 0.004, 0.01]              # moment demand limit [roll, pitch, yaw], N m

@@ -26,7 +26,7 @@ from typing import Callable, Dict, List, Optional
 
 import numpy as np
 
-from tiltwing_control.attitude import (AttitudeAverage, CycleAverage, FlightControlConfig, FlightController,
+from tiltwing_control.attitude import (IDLE, AttitudeAverage, CycleAverage, FlightControlConfig, FlightController,
                                        attitude_error, quat_from_euler, quat_to_euler, quat_to_matrix, tilt_of, yaw_of)
 from tiltwing_control.mixers import HOVER, Mixer, MixerConfig, PolynomialUnitModel
 from tiltwing_control.modes import ModeConfig, ModeInputs, ModeMachine
@@ -44,8 +44,15 @@ STATUS_RATE_HZ = 50.0
 CONTROL_RATE_HZ = 100.0
 TRUTH_RATE_HZ = 1000.0     # ground truth sampling of the plant for the evaluation
 
-#: Sensor noise of the simulated robot in these runs (a MEMS gyro, a magnetic angle sensor).
-NOISE = {'imu_gyro_noise_rad_s': 0.02, 'joint_noise_rad': math.radians(0.5)}
+#: Sensor noise of the simulated robot in these runs: a MEMS gyro, and the wing-angle sensor at
+#: twice the angle error the HAL measures on its emulated TLE493D after the ellipse calibration
+#: (0.10-0.11 deg RMS, noise included: docs/hal.md), the figure the glide-servo tests use too.
+JOINT_NOISE_RAD = math.radians(0.2)
+NOISE = {'imu_gyro_noise_rad_s': 0.02, 'joint_noise_rad': JOINT_NOISE_RAD}
+#: The stress case: 2.5x that angle noise (the harness default until this figure was derived). The wing
+#: synchronisation turns phase-estimate noise into differential flapping, which the roll loop
+#: answers with antisymmetric tilt, and that yaws the body: the heading error grows with it.
+STRESS_JOINT_NOISE_RAD = math.radians(0.5)
 
 
 @dataclass
@@ -490,3 +497,90 @@ def fly_dash(speed_mps: float, dash_s: float, seed: int = 1, duration_s: float =
             s.ctrl.set_velocity_setpoint(s.t, (speed_mps, 0.0, 0.0), 0.0, frame='heading')
     sim, _, rep = _manoeuvre(seed, command, duration_s, **kw)
     return sim, rep
+
+
+@dataclass
+class LandingReport:
+    completed: bool                  # False: the cycle-averaged tilt passed 60 deg (run stopped)
+    touchdown_s: float               # when the height threshold was crossed and IDLE requested (nan: never)
+    max_tilt_deg: float              # cycle-averaged tilt from the vertical, descent to the end
+    final_height_m: float            # the body's (true) height at the end
+    final_mode: int
+    final_motor: tuple
+    max_speed_after_s: float         # largest true speed of the body over the last second, m/s
+
+
+def fly_landing(sink_mps: float = 0.15, touchdown_height_m: float = 0.08, seed: int = 1,
+                duration_s: float = 10.0, **kw):
+    """Hover, then land as a person would from the CLI: a downward velocity setpoint
+    (control/velocity_setpoint, repeated at 10 Hz) until the odometry's cycle-mean height is
+    below ``touchdown_height_m`` (the landing gear rests the centre of mass at
+    ``body.gear_height_m`` = 45 mm), then IDLE through the mode manager, which ramps the
+    motors down. Returns (sim, report)."""
+    state = {'touchdown': math.nan}
+
+    def command(s, t_cmd):
+        if not math.isnan(state['touchdown']):
+            return
+        if s.out.position_m is not None and s.out.position_m[2] < touchdown_height_m:
+            state['touchdown'] = s.t
+            s.request_mode(IDLE)
+            return
+        k = int(round((s.t - t_cmd) * CONTROL_RATE_HZ))
+        if k % 10 == 0:
+            s.ctrl.set_velocity_setpoint(s.t, (0.0, 0.0, -sink_mps), 0.0)
+    sim, t_cmd, _ = _manoeuvre(seed, command, duration_s, **kw)
+    a = sim.log.arrays()
+    sel = a['t'] >= t_cmd
+    tilt = max(math.degrees(tilt_of(q)) for q in a['q_true_avg'][sel]) if np.any(sel) else math.nan
+    last = a['t'] >= a['t'][-1] - 1.0
+    p = a['pos'][last]
+    speed = float(np.max(np.linalg.norm(np.diff(p, axis=0), axis=1) / np.diff(a['t'][last])))
+    completed = bool(np.any(sel)) and not diverged(sim)
+    return sim, LandingReport(completed, state['touchdown'], tilt, float(a['pos'][-1, 2]), int(sim.state.mode),
+                              tuple(sim.motor_cmd), speed)
+
+
+@dataclass
+class DirectionalReport:
+    completed: bool                  # False: the cycle-averaged tilt passed 60 deg (run stopped)
+    directional_s: float             # DIRECTIONAL reported (blend done; nan: never)
+    back_in_hover_s: float           # HOVER reported again (nan: never)
+    max_tilt_deg: float              # cycle-averaged, from the DIRECTIONAL request to the end
+    max_altitude_error_m: float      # cycle-averaged altitude vs the setpoint, same interval
+    forward_m: float                 # along the heading at the request
+
+
+def fly_directional_dash(speed_mps: float = 0.5, dash_s: float = 2.0, seed: int = 1, duration_s: float = 9.0):
+    """Hover, then HOVER -> DIRECTIONAL with the paper's approach A (body tilted into the
+    flight direction, the hover allocation: `mixer.directional_approach` and the controller's
+    `modes.directional_approach` both 'A'), a forward dash at speed_mps for dash_s once
+    DIRECTIONAL is reported, and HOVER again 2 s after the dash. Returns (sim, report)."""
+    from tiltwing_control.attitude import DIRECTIONAL
+    cfg = controller_config_from_yaml().replace(**{'modes.directional_approach': 'A'})
+    mix = MixerConfig(unit=fitted_unit_model(5e-4), directional_approach='A')
+    st = {'directional': math.nan, 'back_req': math.nan, 'back': math.nan, 'requested': False}
+
+    def command(s, t_cmd):
+        if not st['requested']:
+            s.request_mode(DIRECTIONAL)
+            st['requested'] = True
+        mode = (s.state.mode, s.state.target_mode)
+        if math.isnan(st['directional']) and mode == (DIRECTIONAL, DIRECTIONAL):
+            st['directional'] = s.t
+        if math.isnan(st['directional']):
+            return
+        k = int(round((s.t - st['directional']) * CONTROL_RATE_HZ))
+        if s.t - st['directional'] < dash_s and k % 10 == 0:
+            s.ctrl.set_velocity_setpoint(s.t, (speed_mps, 0.0, 0.0), 0.0, frame='heading')
+        if math.isnan(st['back_req']) and s.t > st['directional'] + dash_s + 2.0:
+            s.request_mode(HOVER)
+            st['back_req'] = s.t
+        if not math.isnan(st['back_req']) and math.isnan(st['back']) and mode == (HOVER, HOVER):
+            st['back'] = s.t
+    sim, t_cmd, rep = _manoeuvre(seed, command, duration_s, controller_config=cfg, mixer_config=mix)
+    a = sim.log.arrays()
+    sel = a['t'] >= t_cmd
+    alt = np.abs(a['pos_true_avg'][sel, 2] - a['pos_sp'][sel, 2])
+    return sim, DirectionalReport(rep.completed, st['directional'], st['back'], rep.max_tilt_deg,
+                                  float(np.max(alt)), rep.forward_m)

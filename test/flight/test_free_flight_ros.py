@@ -1,15 +1,21 @@
 """Closed-loop free flight through the whole graph over real DDS: free_flight.launch.xml (the
 simulated body 1 m up in its launch cradle, attitude_controller, mode_manager, wing_sync,
 dihedral_servo), HOVER requested through mode_manager/set_mode and then a 90 deg heading on
-control/attitude_setpoint (once, as `ros2 topic pub --once` would), as a person would. The plant
-runs at a quarter of real time (the launch file's default) with every node on its clock, so
-the graph's command latency is small in simulated time on a loaded 2-core machine.
+control/attitude_setpoint (once, as `ros2 topic pub --once` would) and a forward dash on
+control/velocity_setpoint (repeated for 2 s), as a person would. The plant runs at a
+quarter of real time (the launch file's default) with every node on its clock, and locked to
+its actuator commands (config/sim_free_flight.yaml, lockstep.*): it waits for a late motor or
+tilt command instead of flying on. (With another CPU-bound job on the machine the flight still
+degrades: docs/flight_control.md, "Through the DDS graph".)
 
-What it holds the graph to is what the graph achieves today (docs/flight_control.md,
-"Through the DDS graph"): airborne off the cradle, altitude within 5 cm, upright (the
-cycle-averaged tilt bounded), the PLL locked; not yet the issue's +-5 deg.
+What it holds the graph to (docs/flight_control.md, "Through the DDS graph"): airborne off the
+cradle, altitude within 5 cm, the cycle-averaged tilt and heading within 10 deg in hover
+(measured 3.8 deg tilt; the must-show's 5 deg is held, deterministically, in the harness), the
+PLL locked; the turn past 60 deg without overshooting 110 deg; the dash along the new heading;
+clean exits.
 """
 import math
+import time
 
 import numpy as np
 import pytest
@@ -22,20 +28,36 @@ pytestmark = pytest.mark.ros
 HOVER_S = 12.0          # simulated seconds recorded after the HOVER request
 SETTLE_S = 3.0          # take-off and release from the cradle
 TURN_S = 12.0           # simulated seconds after the heading command (the yaw loop is slow: ~0.2 rad/s)
+DASH_MPS = 0.5          # forward speed setpoint of the dash, m/s
+DASH_S = 2.0            # simulated seconds the dash setpoint is repeated
+AFTER_DASH_S = 4.0      # simulated seconds recorded after it (the setpoint expires, the position is held)
 GRAPH = ['attitude_controller', 'dihedral_servo', 'mode_manager', 'sim', 'wing_sync']
 
 
-def cycle_mean_tilt_deg(t, quats, period_s=0.1):
-    """Tilt of the body z axis averaged over one flapping period (the flapping swings the
-    body by tens of degrees within each stroke), deg."""
-    q = np.asarray(quats)
-    x, y, z, w = q.T
-    bz = np.stack([2 * (x * z + w * y), 2 * (y * z - w * x), 1 - 2 * (x * x + y * y)], axis=1)
-    win = max(1, int(round(period_s / np.median(np.diff(t)))))
+def cycle_mean_attitude_deg(t, quats, period_s):
+    """Tilt (of the body z axis from the vertical) and heading (of the body x axis) of the
+    body axes averaged over one flapping period ``period_s`` (the flapping swings the body by
+    tens of degrees within each stroke), deg. The odometry (100 Hz) is interpolated onto a 1 ms
+    grid so that the mean spans exactly one period: a box of whole samples leaves part of the
+    swing in the mean (with 0.1 s at the hover's 8 Hz, up to 8 deg of tilt that was not there)."""
+    t = np.asarray(t, dtype=float)
+    x, y, z, w = np.asarray(quats).T
+    axes = np.stack([1 - 2 * (y * y + z * z), 2 * (x * y + w * z),                          # body x
+                     2 * (x * z + w * y), 2 * (y * z - w * x), 1 - 2 * (x * x + y * y)], axis=1)  # body z
+    grid = np.arange(t[0], t[-1], 1e-3)
+    win = max(1, int(round(period_s / 1e-3)))
     kern = np.ones(win) / win
-    mean = np.stack([np.convolve(bz[:, i], kern, mode='valid') for i in range(3)], axis=1)
-    tilt = np.degrees(np.arccos(np.clip(mean[:, 2] / np.linalg.norm(mean, axis=1), -1.0, 1.0)))
-    return np.asarray(t)[win // 2: win // 2 + len(tilt)], tilt
+    mean = np.stack([np.convolve(np.interp(grid, t, axes[:, i]), kern, mode='valid') for i in range(5)], axis=1)
+    bz = mean[:, 2:]
+    tilt = np.degrees(np.arccos(np.clip(bz[:, 2] / np.linalg.norm(bz, axis=1), -1.0, 1.0)))
+    heading = np.degrees(np.arctan2(mean[:, 1], mean[:, 0]))
+    return grid[win // 2: win // 2 + len(tilt)], tilt, heading
+
+
+def flapping_period_s(sync_msgs, t0, t1):
+    """One flapping period from wing_sync's measured frequencies over [t0, t1], s."""
+    f = [0.5 * (m.left_frequency_hz + m.right_frequency_hz) for m in sync_msgs if t0 <= stamp_s(m.header) <= t1]
+    return 1.0 / float(np.median(f))
 
 
 def heading_deg(q):
@@ -44,7 +66,7 @@ def heading_deg(q):
 
 
 def test_free_flight_hover_and_turn_through_the_graph(ros_graph):
-    from geometry_msgs.msg import QuaternionStamped
+    from geometry_msgs.msg import QuaternionStamped, TwistStamped
     from nav_msgs.msg import Odometry
     from tiltwing_common import qos
     from tiltwing_msgs.msg import FlightMode, WingSync
@@ -68,17 +90,22 @@ def test_free_flight_hover_and_turn_through_the_graph(ros_graph):
     z = np.array([m.pose.pose.position.z for m in msgs])
     quats = [(m.pose.pose.orientation.x, m.pose.pose.orientation.y, m.pose.pose.orientation.z,
               m.pose.pose.orientation.w) for m in msgs]
-    tc, tilt = cycle_mean_tilt_deg(t, quats)
+    period = flapping_period_s(sync.snapshot(), t_req + SETTLE_S, t[-1])
+    tc, tilt, hdg = cycle_mean_attitude_deg(t, quats, period)
     flying = tc > t_req + SETTLE_S
     alt = z[t > t_req + SETTLE_S]
-    print(f'\nfree flight over DDS: {len(msgs)} odometry samples, after {SETTLE_S:g} s: altitude '
+    print(f'\nfree flight over DDS: {len(msgs)} odometry samples, flapping period {1e3 * period:.1f} ms, '
+          f'after {SETTLE_S:g} s: altitude '
           f'{alt.min():.3f}..{alt.max():.3f} m, cycle-mean tilt max {tilt[flying].max():.1f} deg, '
-          f'median {np.median(tilt[flying]):.1f} deg')
+          f'median {np.median(tilt[flying]):.1f} deg, heading within {np.abs(hdg[flying]).max():.1f} deg')
     assert any(m.mode == FlightMode.HOVER and m.target_mode == FlightMode.HOVER for m in mode.snapshot())
     # off the cradle and flying: the body moved (the cradle holds it exactly still)
     assert np.ptp(z[t > t_req + SETTLE_S]) > 1e-4
     assert np.all(np.abs(alt - 1.0) < 0.05), (alt.min(), alt.max())
-    assert np.all(tilt[flying] < 20.0), tilt[flying].max()
+    # upright and on its heading (the must-show's 5 deg is held in the harness, test_hover_free_flight;
+    # here a margin for the graph's run-to-run timing)
+    assert np.all(tilt[flying] < 10.0), tilt[flying].max()
+    assert np.all(np.abs(hdg[flying]) < 10.0), np.abs(hdg[flying]).max()
     locked = [m.locked for m in sync.snapshot() if stamp_s(m.header) > t_req + SETTLE_S]
     assert locked and np.mean(locked) > 0.9
     # a 90 deg heading, sent once: the robot turns while it keeps its altitude, upright
@@ -95,12 +122,39 @@ def test_free_flight_hover_and_turn_through_the_graph(ros_graph):
     qs = [(m.pose.pose.orientation.x, m.pose.pose.orientation.y, m.pose.pose.orientation.z,
            m.pose.pose.orientation.w) for m in msgs]
     heading = np.array([heading_deg(q) for q in qs])
-    _, tilt_turn = cycle_mean_tilt_deg(tt, qs)
+    _, tilt_turn, _ = cycle_mean_attitude_deg(tt, qs, period)
     zt = np.array([m.pose.pose.position.z for m in msgs])
     print(f'turn: heading {heading[0]:.1f} -> {heading[-1]:.1f} deg in {TURN_S:g} s, cycle-mean tilt max '
           f'{tilt_turn.max():.1f} deg, altitude {zt.min():.3f}..{zt.max():.3f} m')
     assert heading[-1] > 60.0 and np.all(heading < 110.0), (heading[0], heading[-1], heading.max())
     assert np.all(np.abs(zt - 1.0) < 0.05) and np.all(tilt_turn < 20.0)
+    # a forward dash along the new heading: control/velocity_setpoint in base_link, repeated as
+    # `ros2 topic pub -r 10` would, for DASH_S of simulated time; then it expires
+    dash = node.create_publisher(TwistStamped, 'control/velocity_setpoint', qos.COMMAND)
+    v = TwistStamped()
+    v.header.frame_id = 'base_link'
+    v.twist.linear.x = DASH_MPS
+    t_dash = stamp_s(odom.snapshot()[-1].header)
+    while stamp_s(odom.snapshot()[-1].header) < t_dash + DASH_S:
+        dash.publish(v)
+        time.sleep(0.1)
+    wait_for(lambda: stamp_s(odom.snapshot()[-1].header) >= t_dash + DASH_S + AFTER_DASH_S,
+             60 + 8 * (DASH_S + AFTER_DASH_S), what='the dash')
+    msgs = [m for m in odom.snapshot() if stamp_s(m.header) >= t_dash]
+    qd = [(m.pose.pose.orientation.x, m.pose.pose.orientation.y, m.pose.pose.orientation.z,
+           m.pose.pose.orientation.w) for m in msgs]
+    pd = np.array([(m.pose.pose.position.x, m.pose.pose.position.y, m.pose.pose.position.z) for m in msgs])
+    hd = np.radians([heading_deg(q) for q in qd])
+    _, tilt_dash, _ = cycle_mean_attitude_deg([stamp_s(m.header) for m in msgs], qd, period)
+    along = np.array([math.cos(hd[0]), math.sin(hd[0])])
+    move = pd[-1, :2] - pd[0, :2]
+    forward, lateral = float(move @ along), float(move @ np.array([-along[1], along[0]]))
+    dheading = math.degrees(math.remainder(hd[-1] - hd[0], 2 * math.pi))
+    print(f'dash: {forward:.2f} m forward, {lateral:+.2f} m across, heading {dheading:+.1f} deg, cycle-mean tilt '
+          f'max {tilt_dash.max():.1f} deg, altitude {pd[:, 2].min():.3f}..{pd[:, 2].max():.3f} m')
+    assert forward > 0.5 and abs(lateral) < 0.25, (forward, lateral)
+    assert np.all(tilt_dash < 35.0) and abs(dheading) < 15.0, (tilt_dash.max(), dheading)   # measured 22-27 deg
+    assert np.all(np.abs(pd[:, 2] - 1.0) < 0.05), (pd[:, 2].min(), pd[:, 2].max())
     codes = ros_graph.stop_processes()
     for label in GRAPH:
         assert codes[label] == 0, (label, codes[label], ros_graph.output(label)[-2000:])

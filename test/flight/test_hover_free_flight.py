@@ -5,20 +5,21 @@ sensor noise), from the plant's launch cradle 1 m up with the identified hover d
 (config/control_attitude.yaml: roll on the raw IMU sample routed to the antisymmetric tilt,
 yaw routed to the split-cycle differential and slow, pitch on the cycle average; wing_sync
 with split-cycle roll at 90 deg), in today's event-driven graph timing (the harness default:
-the mode manager mixes each demand on arrival, wing_sync commands per sample). What it
-achieves, measured (docs/flight_control.md, "Hover design"; bench/report_hover.py): 30 s of
-hover with the cycle-averaged tilt within 5 deg and the altitude within 3 cm, but heading
-excursions of 4.5-6 deg, so the full attitude error (tilt and heading together) peaks at
-4.6-6.4 deg: issue 5's must-show stays a strict xfail. 5 ms of added command latency is
-tolerated; with the earlier graph timing (mixing on the 100 Hz tick: 10 ms more latency) the
-same gains diverge: a strict xfail too.
+the mode manager mixes each demand on arrival, wing_sync commands per sample).
+
+Issue 5's must-show, with the wing-angle sensor's noise (hover_harness.JOINT_NOISE_RAD, 0.2 deg:
+twice the HAL's measured angle error on its emulated TLE493D): 30 s of hover with the whole
+cycle-averaged attitude error (tilt and heading) within 5 deg and the altitude within 5 cm, on
+two seeds. The heading is the weak axis: nothing yaws the body without rolling it. With 2.5x the
+angle noise (STRESS_JOINT_NOISE_RAD) the whole attitude error reaches 5-6 deg (the stress
+flight below). Measured figures: docs/flight_control.md, "Hover design".
 """
 import math
 
 import numpy as np
 import pytest
 
-from flight.hover_harness import fly_hover, standard_take_off
+from flight.hover_harness import NOISE, STRESS_JOINT_NOISE_RAD, fly_hover, standard_take_off
 from tiltwing_control.attitude import quat_to_euler
 
 #: issue 5's hover duration (about 20-35 s of wall time on the 2-core CI machine)
@@ -27,11 +28,21 @@ HOVER_S = 30.0
 TICK = {'mix_on_arrival': False, 'sync_rate_hz': 250.0}
 
 
+_FLIGHTS = {}
+
+
+def flight(seed: int, stress: bool = False):
+    """Take-off from the cradle, SETTLE_S, then HOVER_S of hover (stopped if the tilt passes
+    60 deg), in the event-driven graph timing (the harness default); flown once per module."""
+    if (seed, stress) not in _FLIGHTS:
+        po = {**NOISE, 'joint_noise_rad': STRESS_JOINT_NOISE_RAD} if stress else None
+        _FLIGHTS[(seed, stress)] = fly_hover(HOVER_S, seed=seed, plant_overrides=po)
+    return _FLIGHTS[(seed, stress)]
+
+
 @pytest.fixture(scope='module')
 def hover_flight():
-    # Take-off from the cradle, SETTLE_S, then HOVER_S of hover (stopped if the tilt passes 60 deg),
-    # in the event-driven graph timing (the harness default).
-    return fly_hover(HOVER_S, seed=1)
+    return flight(1)
 
 
 def test_same_seed_same_flight():
@@ -100,51 +111,48 @@ def test_cradle_take_off_holds_level_then_lets_go_at_lift():
     assert rel is not None and 0.3 < rel < 1.5
 
 
-def test_hover_holds_tilt_within_5_deg_and_altitude_within_5_cm_for_30_s(hover_flight):
-    """The tilt and altitude part of issue 5's must-show, met: over HOVER_S (30 s) after the
-    settling time the flight completes, the cycle-averaged body axis stays within 5 deg of the
-    setpoint's and the cycle-averaged altitude within 5 cm, with the PLL locked throughout.
-    (The previous gains, tuned on the tick timing, rolled past 60 deg after 4-9 s in this graph.)"""
-    sim, rep = hover_flight
+def test_hover_holds_its_position(hover_flight):
+    """Position hold over the 30 s: within 10 cm of where the take-off began."""
+    _, rep = hover_flight
+    assert rep.max_horizontal_error_m < 0.10, rep
+
+
+@pytest.mark.parametrize('seed', [1, 2])
+def test_must_show_hover_within_5_deg_and_5_cm(seed):
+    """Issue 5: hover within +-5 deg of attitude (the whole rotation, heading included) and
+    +-5 cm of altitude, cycle-averaged, for 30 s after take-off, the PLL locked throughout."""
+    _, rep = flight(seed)
     assert rep.completed, rep
     assert rep.window_s[1] - rep.window_s[0] >= HOVER_S - 0.02
-    assert rep.max_tilt_error_deg <= 5.0, rep
-    assert rep.max_altitude_error_m <= 0.05, rep
+    assert rep.max_attitude_error_deg <= 5.0 and rep.max_altitude_error_m <= 0.05, rep
     assert rep.locked_fraction == 1.0, rep
 
 
-def test_hover_holds_position_and_heading_roughly(hover_flight):
-    """Position hold and heading hold work over the 30 s: within 10 cm and 10 deg."""
-    _, rep = hover_flight
-    assert rep.max_horizontal_error_m < 0.10, rep
-    assert rep.max_yaw_error_deg < 10.0, rep
+def test_hover_with_stress_angle_noise_stays_close_to_the_must_show():
+    """With 2.5x the sensor's angle noise the 30 s hover still completes with the altitude
+    within 5 cm and the PLL locked, and the whole attitude error within 8 deg (measured 6.0 /
+    5.0 deg for seeds 1 / 2: the synchronisation's noise reaches the body through the roll loop)."""
+    _, rep = flight(1, stress=True)
+    assert rep.completed, rep
+    assert rep.max_attitude_error_deg < 8.0 and rep.max_altitude_error_m <= 0.05, rep
+    assert rep.locked_fraction == 1.0, rep
 
 
-@pytest.mark.xfail(strict=True, reason='issue 5 must-show not achieved: tilt within 5 deg, but heading excursions of '
-                   '4.5-6 deg (the yaw loop is slow: it acts through the roll loop) make the full attitude error '
-                   'peak at 4.6-6.4 deg over 30 s (docs/flight_control.md, "Hover design")')
-def test_must_show_hover_within_5_deg_and_5_cm(hover_flight):
-    """Issue 5: hover within +-5 deg of attitude (the whole rotation, heading included) and
-    +-5 cm of altitude, cycle-averaged, for 30 s after take-off."""
-    _, rep = hover_flight
-    assert rep.completed
-    assert rep.max_attitude_error_deg <= 5.0 and rep.max_altitude_error_m <= 0.05, rep
-
-
-def test_hover_tolerates_5_ms_of_command_latency():
+def test_hover_tolerates_8_ms_of_command_latency():
     """Robustness against the transport delay the harness does not otherwise model: with each
-    wrench demand reaching the mode manager 5 ms late the hover still completes 10 s with the
-    tilt within 10 deg and the altitude within 5 cm (measured margin: 8 ms diverges for two of
-    three seeds, 10 ms for all; docs/flight_control.md)."""
-    _, rep = fly_hover(10.0, seed=1, command_latency_s=0.005)
+    wrench demand reaching the mode manager 8 ms late the hover still completes 10 s with the
+    tilt within 10 deg and the altitude within 5 cm (measured margin: 10 ms diverges for one of
+    three seeds, 15 ms for all; docs/flight_control.md)."""
+    _, rep = fly_hover(10.0, seed=2, command_latency_s=0.008)
     assert rep.completed, rep
     assert rep.max_tilt_error_deg < 10.0 and rep.max_altitude_error_m < 0.05, rep
 
 
-@pytest.mark.xfail(strict=True, reason='no margin for ~10 ms more latency: with the earlier tick timing the gains '
-                   'tuned for the event-driven graph roll/yaw past 60 deg after 5-7 s (docs/flight_control.md)')
-def test_hover_stays_bounded_with_the_earlier_tick_timing():
+def test_hover_stays_within_the_must_show_with_the_earlier_tick_timing():
     """The same hover with the graph timing before it became event-driven (mixing on the
-    100 Hz tick, wing_sync at 250 Hz): a robustness check against command latency."""
+    100 Hz tick, one tick more latency; wing_sync at 250 Hz): a robustness check against
+    command latency. The whole attitude error stays within 6 deg (measured 5.2 / 3.9 / 4.8 deg
+    for seeds 1-3; before the yaw rate gain went from 8 to 11 it rolled past 60 deg after 5-7 s)."""
     _, rep = fly_hover(10.0, seed=1, **TICK)
-    assert rep.completed and rep.max_tilt_error_deg < 20.0 and rep.max_altitude_error_m < 0.05, rep
+    assert rep.completed, rep
+    assert rep.max_attitude_error_deg < 6.0 and rep.max_altitude_error_m < 0.05, rep

@@ -1,13 +1,13 @@
 """Issue 5's manoeuvres in free-flight simulation (test/flight/hover_harness.py, event-driven
-graph timing): a commanded yaw turn and a forward dash from hover, the robot upright
-throughout and back in hover afterwards. Measured figures: bench/report_hover.py, section 1b
+graph timing): a commanded yaw turn and a forward dash from hover, the robot upright throughout
+and back in hover afterwards, and a vertical landing onto the landing gear. Measured figures: bench/report_hover.py, section 1b
 (docs/flight_control.md, "Hover design").
 """
 import math
 
 import pytest
 
-from flight.hover_harness import fly_dash, fly_yaw_turn
+from flight.hover_harness import fly_dash, fly_directional_dash, fly_landing, fly_yaw_turn
 
 TURN_RAD = math.radians(90.0)
 DASH_MPS = 0.5
@@ -66,3 +66,36 @@ def test_forward_dash_ends_holding_the_position_reached(dash):
     _, rep = dash
     assert rep.final_max_tilt_error_deg <= 5.0, rep
     assert rep.final_speed_mps < 0.1, rep
+
+
+@pytest.fixture(scope='module')
+def landing():
+    return fly_landing(seed=1)
+
+
+def test_vertical_landing_touches_down_upright_and_stops_the_motors(landing):
+    """From hover, down at 0.15 m/s (control/velocity_setpoint) until the cycle-mean height is
+    below 8 cm, then IDLE (mode_manager/set_mode): the robot comes down upright (cycle-averaged
+    tilt below 10 deg; measured 3.5 / 2.8 deg, seeds 1 / 2), rests on its landing gear (centre of mass at the
+    gear's 45 mm), IDLE with both motors at zero, and is still over the last second."""
+    sim, rep = landing
+    assert rep.completed, rep
+    assert math.isfinite(rep.touchdown_s), rep
+    assert rep.max_tilt_deg < 10.0, rep
+    assert abs(rep.final_height_m - sim.plant.params.body.gear_height_m) < 0.005, rep
+    assert rep.final_mode == 0 and rep.final_motor == (0.0, 0.0), rep
+    assert rep.max_speed_after_s < 0.05, rep
+
+
+def test_hover_directional_hover_with_approach_a_stays_upright():
+    """HOVER -> DIRECTIONAL (the paper's approach A: the body tilted into the flight direction,
+    hover allocation) -> a 0.5 m/s dash for 2 s -> HOVER, in free flight: both transitions are
+    reported, the robot covers at least 0.7 m forward, the cycle-averaged tilt stays below
+    30 deg (measured 19.6 / 21.2 deg for seeds 1 / 2, accelerating) and the altitude within 5 cm
+    (measured 2.0 / 2.1 cm); 1.13 / 1.23 m forward."""
+    _, rep = fly_directional_dash(seed=1)
+    assert rep.completed, rep
+    assert math.isfinite(rep.directional_s) and math.isfinite(rep.back_in_hover_s), rep
+    assert rep.back_in_hover_s > rep.directional_s
+    assert rep.forward_m >= 0.7, rep
+    assert rep.max_tilt_deg < 30.0 and rep.max_altitude_error_m <= 0.05, rep

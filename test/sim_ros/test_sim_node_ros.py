@@ -233,3 +233,48 @@ def test_free_take_off_from_the_ground_over_dds(ros_graph, tmp_path):
     assert client.joints[0].position[0] == pytest.approx(math.radians(95.0), abs=1e-3)  # parked at the reversal
     client.hold(0.85, 0.0, 0.3)
     assert max(m.pose.pose.position.z for m in odom) > z_rest + 0.01
+
+
+def test_lockstep_holds_the_plant_while_the_commands_stall(ros_graph):
+    """`lockstep.enabled`: while a live command stream falls behind, the plant waits for it (at
+    most its period + lockstep.max_lag_s of simulated time past its last command); a stream
+    silent for lockstep.stream_timeout_s of wall time no longer holds it."""
+    ros_graph.run('sim', _sim_argv('plant_mode:=rig', 'real_time_factor:=1.0', 'lockstep.enabled:=true',
+                                   'lockstep.max_lag_s:=0.006', 'lockstep.stream_timeout_s:=1.5',
+                                   'command_timeout_s:=5.0'))
+    client = PlantClient(ros_graph)
+    ros_graph.spin()
+    wait_for(lambda: client.joints, 30.0, what='joint states from sim_node')
+    for _ in range(50):                          # a steady stream: 50 Hz of wall (and simulated) time
+        client.command(0.3, 0.0)
+        time.sleep(0.02)
+    t_stall = client.sim_now()
+    time.sleep(0.8)                              # the controller stalls for 0.8 s (< the stream timeout)
+    held = client.sim_now() - t_stall
+    time.sleep(1.5)                              # ... and then stays silent past the timeout
+    released = client.sim_now() - t_stall
+    print(f'\nlock-step: plant advanced {1e3 * held:.1f} ms in a 0.8 s stall, {released:.2f} s after the timeout')
+    assert held < 0.02 + 0.006 + 0.01, held      # one period + the lag (+ a joint-state period and jitter)
+    assert released > 0.5, released
+    assert ros_graph.stop_processes() == {'sim': 0}
+
+
+def test_lockstep_lag_shorter_than_a_clock_period_is_refused(ros_graph):
+    p = ros_graph.run('sim', _sim_argv('plant_mode:=rig', 'lockstep.enabled:=true', 'lockstep.max_lag_s:=0.001'))
+    wait_for(lambda: p.returncode is not None, 30.0, what='sim_node to refuse its lock-step lag')
+    assert p.returncode == 2
+    assert "'lockstep.max_lag_s' = 0.001 s is shorter than one /clock period" in ros_graph.output('sim')
+
+
+def test_without_lockstep_the_plant_runs_on_through_a_command_stall(ros_graph):
+    ros_graph.run('sim', _sim_argv('plant_mode:=rig', 'real_time_factor:=1.0', 'command_timeout_s:=5.0'))
+    client = PlantClient(ros_graph)
+    ros_graph.spin()
+    wait_for(lambda: client.joints, 30.0, what='joint states from sim_node')
+    for _ in range(25):
+        client.command(0.3, 0.0)
+        time.sleep(0.02)
+    t_stall = client.sim_now()
+    time.sleep(0.8)
+    assert client.sim_now() - t_stall > 0.3
+    assert ros_graph.stop_processes() == {'sim': 0}

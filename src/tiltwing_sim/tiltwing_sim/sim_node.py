@@ -26,6 +26,7 @@ from tiltwing_common.params import ParameterError, ParamSpec, declare, origin
 from tiltwing_common.runtime import run_node
 
 from . import faults as faults_mod
+from .lockstep import CommandGate, GateConfig
 from .params import SimParams, _walk
 from .plant import Plant
 
@@ -54,6 +55,12 @@ NODE_PARAMS = [
     ParamSpec('initial_height_m', 0.0, 'free flight: start with the body this high above the odom origin '
               '(0: the plant default, at the origin or resting on the landing gear), m', 0.0, 100.0,
               dynamic=False),
+    ParamSpec('lockstep.enabled', False, 'hold the plant when a live command stream falls behind '
+              '(tiltwing_sim.lockstep): the closed loop then sees the same latency on a loaded machine', dynamic=False),
+    ParamSpec('lockstep.max_lag_s', 0.006, 'lock-step: simulated time the plant may run past a command stream\'s '
+              'due message (at least one /clock period), s', 0.0, 1.0, dynamic=False),
+    ParamSpec('lockstep.stream_timeout_s', 1.0, 'lock-step: a command stream silent for this long (wall time) '
+              'no longer holds the plant, s', 0.001, 3600.0, dynamic=False),
     ParamSpec('odom_frame', 'odom', 'frame of sim/odom', dynamic=False),
     ParamSpec('base_frame', 'base_link', 'body frame (REP-103)', dynamic=False),
 ]
@@ -133,6 +140,18 @@ class SimNode(Node):
                     f"(dt_s = {self.dt_s:g} s): allowed e.g. {1 / self.dt_s:g}, {0.5 / self.dt_s:g}, "
                     f"{0.25 / self.dt_s:g}, {0.2 / self.dt_s:g} Hz (from {origin(self, k)})")
             self._every[k] = round(n)
+        self.gate = None
+        if self.p['lockstep.enabled']:
+            clock_period = 1.0 / self.p['clock_rate_hz']
+            if self.p['lockstep.max_lag_s'] < clock_period:
+                raise ParameterError(
+                    f"sim: parameter 'lockstep.max_lag_s' = {self.p['lockstep.max_lag_s']:g} s is shorter than one "
+                    f"/clock period ({clock_period:g} s): the nodes' timers could never reach a due command; allowed "
+                    f"[{clock_period:g}, 1.0] (from {origin(self, 'lockstep.max_lag_s')})")
+            self.gate = CommandGate(('motor', 'tilt'), GateConfig(
+                max_lag_s=self.p['lockstep.max_lag_s'], stream_timeout_s=self.p['lockstep.stream_timeout_s']))
+        self.held_wall_s = 0.0                 # wall time the lock-step held the plant
+        self._held_since = None
         self._step_count = 0
         self._wall0 = time.monotonic()
         self._sim0 = 0.0
@@ -173,6 +192,8 @@ class SimNode(Node):
             self.get_logger().warning(f'{topic}: rejected ({exc}); keeping the previous command')
 
     def _on_motor(self, msg: Float64MultiArray):
+        if self.gate is not None:               # a refused command still shows the node keeps up
+            self.gate.arrived('motor', self.plant.time_s, time.monotonic())
         try:
             cmd = check_vector(msg.data, 'data', 2, -1.0, 1.0, names=SIDES)
         except InputError as exc:
@@ -184,6 +205,8 @@ class SimNode(Node):
             self.timed_out = False
 
     def _on_tilt(self, msg: Float64MultiArray):
+        if self.gate is not None:
+            self.gate.arrived('tilt', self.plant.time_s, time.monotonic())
         try:
             cmd = check_vector(msg.data, 'data', 2, -HALF_PI, HALF_PI, names=SIDES)
         except InputError as exc:
@@ -206,6 +229,16 @@ class SimNode(Node):
         else:
             target = float('inf')  # as fast as possible
         while self.plant.time_s + 0.5 * self.dt_s < target and time.monotonic() < deadline:
+            if self.gate is not None and self.gate.holding(self.plant.time_s + self.dt_s, time.monotonic()):
+                # wait for the graph; then go on at the requested pace, not in a catch-up burst
+                wall = time.monotonic()
+                if self._held_since is None:
+                    self._held_since = wall
+                self._sim0, self._wall0 = self.plant.time_s, wall
+                return
+            if self._held_since is not None:
+                self.held_wall_s += time.monotonic() - self._held_since
+                self._held_since = None
             self._step()
 
     def _step(self):
@@ -352,7 +385,9 @@ class SimNode(Node):
         st.values = [KeyValue(key='sim_time_s', value=f'{self.plant.time_s:.3f}'),
                      KeyValue(key='achieved_real_time_factor', value=f'{self.achieved_rtf:.2f}'),
                      KeyValue(key='requested_real_time_factor', value=f"{self.p['real_time_factor']}"),
-                     KeyValue(key='rejected_commands', value=str(self.rejections.total))]
+                     KeyValue(key='rejected_commands', value=str(self.rejections.total)),
+                     KeyValue(key='lockstep_held_wall_s',
+                              value=f'{self.held_wall_s:.3f}' if self.gate is not None else 'off')]
         return st
 
 
