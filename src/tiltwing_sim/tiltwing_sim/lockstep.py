@@ -48,6 +48,7 @@ class _Stream:
         self.last_sim: Optional[float] = None
         self.last_wall: Optional[float] = None
         self.intervals: Deque[float] = deque(maxlen=window)
+        self.period: Optional[float] = None       # learnt on arrival, not per integration step
 
 
 class CommandGate:
@@ -69,23 +70,22 @@ class CommandGate:
         s = self._streams[name]
         if not self._live(s, wall_s):
             s.intervals.clear()                 # back after a silence: learn the period anew
+            s.period = None
         elif s.last_sim is not None and sim_s > s.last_sim:
             s.intervals.append(sim_s - s.last_sim)
+            iv = sorted(s.intervals)
+            c = self.config
+            s.period = min(max(iv[len(iv) // 2], c.min_period_s), c.max_period_s)
         s.last_sim, s.last_wall = sim_s, wall_s
 
     def period_s(self, name: str) -> Optional[float]:
         """The stream's learnt period (simulated s), None until two arrivals."""
-        iv = sorted(self._streams[name].intervals)
-        if not iv:
-            return None
-        c = self.config
-        return min(max(iv[len(iv) // 2], c.min_period_s), c.max_period_s)
+        return self._streams[name].period
 
     def holding(self, next_sim_s: float, wall_s: float) -> Optional[str]:
         for name, s in self._streams.items():
             if not self._live(s, wall_s):
                 continue
-            period = self.period_s(name)
-            if period is not None and next_sim_s > s.last_sim + period + self.config.max_lag_s:
+            if s.period is not None and next_sim_s > s.last_sim + s.period + self.config.max_lag_s:
                 return name
         return None
