@@ -3,6 +3,7 @@
 The PyPI rclpy build aborts a process that exits while an executor or a spin thread is
 still alive, so every node's `main()` and every client goes through these helpers.
 """
+import faulthandler
 import gc
 import os
 import signal
@@ -84,6 +85,10 @@ def make_executor(kind: Optional[str] = None):
     return SingleThreadedExecutor()
 
 
+#: seconds after SIGINT/SIGTERM after which a node still shutting down dumps its stacks
+STUCK_DUMP_S = 8.0
+
+
 def run_node(factory: Callable[[], Node], args: Optional[list] = None,
              executor: Optional[str] = None) -> int:
     """Init rclpy, build the node, spin until SIGINT/SIGTERM, shut down cleanly.
@@ -115,8 +120,13 @@ def run_node(factory: Callable[[], Node], args: Optional[list] = None,
         print(f'error: ROS arguments refused: {exc}', file=sys.stderr)
         return 2
     stop = threading.Event()
-    previous = {sig: signal.signal(sig, lambda *_: stop.set())
-                for sig in (signal.SIGINT, signal.SIGTERM)}
+
+    def on_signal(*_):
+        stop.set()
+        # A shutdown that has not ended in STUCK_DUMP_S prints every thread's stack, so a
+        # process a supervisor has to kill says where it hung (seen once in CI: 13 s).
+        faulthandler.dump_traceback_later(STUCK_DUMP_S, exit=False, file=sys.stderr)
+    previous = {sig: signal.signal(sig, on_signal) for sig in (signal.SIGINT, signal.SIGTERM)}
     ex = make_executor(kind)
     node = None
     code = 0
@@ -150,6 +160,7 @@ def run_node(factory: Callable[[], Node], args: Optional[list] = None,
             node.destroy_node()
         rclpy.try_shutdown()
         signal.signal(signal.SIGTERM, previous[signal.SIGTERM])
+        faulthandler.cancel_dump_traceback_later()
     return code
 
 
