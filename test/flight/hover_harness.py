@@ -26,7 +26,7 @@ from typing import Callable, Dict, List, Optional
 
 import numpy as np
 
-from tiltwing_control.attitude import (IDLE, AttitudeAverage, CycleAverage, FlightControlConfig, FlightController,
+from tiltwing_control.attitude import (DIRECTIONAL, IDLE, AttitudeAverage, CycleAverage, FlightControlConfig, FlightController,
                                        attitude_error, quat_from_euler, quat_to_euler, quat_to_matrix, tilt_of, yaw_of)
 from tiltwing_control.mixers import HOVER, Mixer, MixerConfig, PolynomialUnitModel
 from tiltwing_control.modes import ModeConfig, ModeInputs, ModeMachine
@@ -529,16 +529,13 @@ def fly_landing(sink_mps: float = 0.15, touchdown_height_m: float = 0.08, seed: 
         k = int(round((s.t - t_cmd) * CONTROL_RATE_HZ))
         if k % 10 == 0:
             s.ctrl.set_velocity_setpoint(s.t, (0.0, 0.0, -sink_mps), 0.0)
-    sim, t_cmd, _ = _manoeuvre(seed, command, duration_s, **kw)
+    sim, _, rep = _manoeuvre(seed, command, duration_s, **kw)
     a = sim.log.arrays()
-    sel = a['t'] >= t_cmd
-    tilt = max(math.degrees(tilt_of(q)) for q in a['q_true_avg'][sel]) if np.any(sel) else math.nan
     last = a['t'] >= a['t'][-1] - 1.0
     p = a['pos'][last]
     speed = float(np.max(np.linalg.norm(np.diff(p, axis=0), axis=1) / np.diff(a['t'][last])))
-    completed = bool(np.any(sel)) and not diverged(sim)
-    return sim, LandingReport(completed, state['touchdown'], tilt, float(a['pos'][-1, 2]), int(sim.state.mode),
-                              tuple(sim.motor_cmd), speed)
+    return sim, LandingReport(rep.completed, state['touchdown'], rep.max_tilt_deg, float(a['pos'][-1, 2]),
+                              int(sim.state.mode), tuple(sim.motor_cmd), speed)
 
 
 @dataclass
@@ -556,7 +553,6 @@ def fly_directional_dash(speed_mps: float = 0.5, dash_s: float = 2.0, seed: int 
     flight direction, the hover allocation: `mixer.directional_approach` and the controller's
     `modes.directional_approach` both 'A'), a forward dash at speed_mps for dash_s once
     DIRECTIONAL is reported, and HOVER again 2 s after the dash. Returns (sim, report)."""
-    from tiltwing_control.attitude import DIRECTIONAL
     cfg = controller_config_from_yaml().replace(**{'modes.directional_approach': 'A'})
     mix = MixerConfig(unit=fitted_unit_model(5e-4), directional_approach='A')
     st = {'directional': math.nan, 'back_req': math.nan, 'back': math.nan, 'requested': False}

@@ -2,7 +2,8 @@
 
 With ``real_time_factor`` alone the plant is paced by the wall clock: when the machine is
 loaded and a controller falls behind, the plant flies on with stale commands, so the closed
-loop sees a latency (in simulated time) that depends on the load. The gate bounds it: each
+loop sees a latency (in simulated time) that depends on the load. The gate bounds the
+actuator hop of it (not how late the nodes upstream of the actuator commands are): each
 live command stream (``actuators/motor_command``, ``actuators/tilt_command``) holds the plant
 once it has run ``max_lag_s`` of simulated time past the moment that stream's next message is
 due, i.e. its last arrival plus its own period, learnt from the arrivals (the contract's

@@ -55,8 +55,8 @@ NODE_PARAMS = [
     ParamSpec('initial_height_m', 0.0, 'free flight: start with the body this high above the odom origin '
               '(0: the plant default, at the origin or resting on the landing gear), m', 0.0, 100.0,
               dynamic=False),
-    ParamSpec('lockstep.enabled', False, 'hold the plant when a live command stream falls behind '
-              '(tiltwing_sim.lockstep): the closed loop then sees the same latency on a loaded machine', dynamic=False),
+    ParamSpec('lockstep.enabled', False, 'hold the plant when a live actuator command stream falls behind '
+              '(tiltwing_sim.lockstep): it waits for a late motor or tilt command instead of flying on', dynamic=False),
     ParamSpec('lockstep.max_lag_s', 0.006, 'lock-step: simulated time the plant may run past a command stream\'s '
               'due message (at least one /clock period), s', 0.0, 1.0, dynamic=False),
     ParamSpec('lockstep.stream_timeout_s', 1.0, 'lock-step: a command stream silent for this long (wall time) '
