@@ -25,9 +25,11 @@ here except the sweeps and the plotting.
 3. Dihedral servo step responses (paper P + +-10 deg deadzone vs the improved default) on
    the plant with its static and Coulomb transmission friction, without and with the 6 m/s
    head wind; the wind's holding command; a gain / ESC scan of the paper controller.
+3b. Both servos on dihedral commands (as glide/dihedral_command gives them), the error in
+   dihedral, still air and wind, four noise seeds, two sequences.
 4. PLL lock from several initial phase errors with mismatched motors.
 
-Runtime: about 50 s of CPU (2 min wall-clock on the shared 2-core machine under load).
+Runtime: about 2 min of CPU (2.5 min wall-clock on the shared 2-core machine).
 """
 from __future__ import annotations
 
@@ -585,6 +587,74 @@ def servo_steps():
     return finals, motions, summ
 
 
+# ============================================================================= 3b. dihedral commands
+DIHEDRAL_SEEDS = (1, 2, 3, 4)
+
+
+def _random_dihedral_steps(n=25, seed=5, reach_deg=35, min_step_deg=10):
+    """A random dihedral command sequence (deg): steps of at least ``min_step_deg``."""
+    rng = np.random.default_rng(seed)
+    steps = [0.0]
+    while len(steps) < n:
+        g = float(rng.integers(-reach_deg, reach_deg + 1))
+        if abs(g - steps[-1]) >= min_step_deg:
+            steps.append(g)
+    return steps
+
+
+def servo_dihedral():
+    """Both controllers on dihedral commands (glide/dihedral_command), error in dihedral."""
+    beta = tdih.GLIDE_TILT[0]
+    edge = math.degrees(tdih.dihedral_for_flap_angle(-D(10.0), beta))
+    seqs = {'test': tdih.DIHEDRAL_STEPS, 'random': _random_dihedral_steps()}
+    section(f'3b. Dihedral commands, error in dihedral (tilt 40 deg, where the +-10 deg phi deadzone is '
+            f'+-{edge:.1f} deg of dihedral at phi = 0): sequences {", ".join(f"{k} ({len(v) - 1} steps)" for k, v in seqs.items())}, '
+            f'noise seeds {DIHEDRAL_SEEDS}, both wings, 1.2 s holds')
+    print(f'{"":>10} {"wind":>5} {"step":>10} {"n":>6} {"mean":>6} {"median":>6} {"p90":>6} {"max":>6} {"<=5 deg":>10} {"<=2 deg":>10}')
+    res = {}
+    for variant in ('paper', 'improved'):
+        for wind in (0.0, SERVO_WIND_MPS):
+            e, size = [], []
+            for seq in seqs.values():
+                e.append(np.abs(tdih.dihedral_errors(variant, wind, DIHEDRAL_SEEDS, steps=seq)))
+                size.append(np.tile(np.abs(np.diff(seq)), len(DIHEDRAL_SEEDS)))
+            e, size = np.concatenate(e), np.concatenate(size)
+            res[(variant, wind)] = (e, size)
+            for label, sel in (('all', size >= 0), ('10-24 deg', size < 25), ('>= 25 deg', size >= 25)):
+                ev = e[sel].ravel()
+                print(f'{variant:>10} {wind:5.0f} {label:>10} {ev.size:6d} {np.mean(ev):6.2f} {np.median(ev):6.2f} '
+                      f'{np.percentile(ev, 90):6.2f} {np.max(ev):6.2f} {np.sum(ev <= 5):4d}/{ev.size:<5d} '
+                      f'{np.sum(ev <= 2):4d}/{ev.size:<5d}')
+    fig, axs = plt.subplots(1, 2, figsize=(14, 4.8))
+    style = {('paper', 0.0): ('C3', 's'), ('improved', 0.0): ('C0', 'o'),
+             ('paper', SERVO_WIND_MPS): ('C1', 'D'), ('improved', SERVO_WIND_MPS): ('C2', '^')}
+    for (variant, wind), (e, size) in res.items():
+        c, mk = style[(variant, wind)]
+        lab = f'{variant}, {wind:.0f} m/s'
+        axs[0].plot(np.repeat(size, 2) + np.tile([-0.3, 0.3], size.size), e.ravel(), mk, color=c, ms=4,
+                    mfc='none', alpha=0.7, label=lab)
+        ev = np.sort(e.ravel())
+        axs[1].step(ev, np.arange(1, ev.size + 1) / ev.size, where='post', color=c, label=lab)
+    for a in axs:
+        a.grid(alpha=0.3)
+    axs[0].axhline(5.0, color='C3', ls='--', lw=1, label="paper's reported accuracy 5°")
+    axs[0].axhline(2.0, color='C0', ls='--', lw=1, label='improved servo requirement 2°')
+    axs[0].axhline(edge, color='C3', ls=':', lw=1, label=f'paper deadzone edge {edge:.1f}° (φ = 0)')
+    axs[0].set_xlabel('dihedral step [deg]')
+    axs[0].set_ylabel('|commanded − reached dihedral| after the hold [deg]')
+    axs[0].set_title('Dihedral commands: final error per step (both wings, 4 seeds)')
+    axs[0].legend(fontsize=7)
+    for x, ls in ((5.0, '--'), (2.0, '--'), (edge, ':')):
+        axs[1].axvline(x, color='0.4', ls=ls, lw=1)
+    axs[1].set_xlabel('|dihedral error| [deg]')
+    axs[1].set_ylabel('fraction of steps')
+    axs[1].set_title('Cumulative distribution; lines at 2°, 5° and the deadzone edge')
+    axs[1].legend(fontsize=8, loc='lower right')
+    fig.tight_layout()
+    savefig(fig, 'servo_dihedral.png')
+    return res
+
+
 # ============================================================================= 4. PLL lock
 PLL_STARTS_DEG = [-170, -120, -60, 30, 90, 150]
 PLL_RUN_S = 2.0
@@ -679,6 +749,7 @@ def main():
     mixer_check()
     unit_models_glide_exit()
     servo_steps()
+    servo_dihedral()
     pll_lock()
     print(f'\ndone in {time.time() - t0:.0f} s')
 

@@ -112,13 +112,13 @@ def settle_errors(log, steps, hold_s, tail_s=0.3):
 WIND_RAMP_S = 0.5
 
 
-def glide_plant(wind_mps=0.0, crank_rad=(0.0, 0.0), ramp_s=WIND_RAMP_S, rest_s=0.2):
+def glide_plant(wind_mps=0.0, crank_rad=(0.0, 0.0), ramp_s=WIND_RAMP_S, rest_s=0.2, seed=0):
     """Both wings at rest in the glide set-up (tilt 40 deg), the head wind brought up from 0 to
     ``wind_mps`` over ``ramp_s`` with the motors off, then ``rest_s`` at full wind, as the paper's
     fan spins up: the flow presses the passive pitch onto its stop while it is still weak.
     (Switched on at once, 6 m/s hits a wing hanging broadside, theta = 0, whose load on the crank
     is ~3x the stopped wing's.) Returns the plant; its clock is not reset (see run_steps)."""
-    plant = make_plant({'joint_noise_rad': D(0.2)}, crank_rad=crank_rad)
+    plant = make_plant({'joint_noise_rad': D(0.2), 'seed': seed}, crank_rad=crank_rad)
     n = int(round(ramp_s / plant.dt_s))
     for i in range(n):
         plant.wind_mps = (-wind_mps * (i + 1) / n, 0.0, 0.0)
@@ -128,10 +128,11 @@ def glide_plant(wind_mps=0.0, crank_rad=(0.0, 0.0), ramp_s=WIND_RAMP_S, rest_s=0
     return plant
 
 
-def run_steps(plant, servos, steps, hold_s):
-    """The step sequence from the plant's current time; the log's clock starts at 0 there."""
+def run_steps(plant, servos, steps, hold_s, setpoints=None):
+    """The step sequence (``setpoints``: phi setpoints of t, default the phi steps ``steps``) from
+    the plant's current time; the log's clock starts at 0 there."""
     t0 = plant.time_s
-    fn = steps_fn(steps, hold_s)
+    fn = setpoints or steps_fn(steps, hold_s)
     log = run_servo(plant, servos, lambda t: fn(t - t0), hold_s * len(steps), GLIDE_TILT)
     log.t = [t - t0 for t in log.t]
     return log
@@ -199,10 +200,12 @@ def test_paper_controller_holds_zero_dihedral_in_the_wind_with_zero_command(tilt
     assert np.max(np.abs(np.degrees(a['phi']))) < 0.2
 
 
-def test_paper_controller_reaches_the_commanded_angles_within_five_degrees():
-    """The paper's P + +-10 deg deadzone, on steps of 15 deg or more (smaller ones fall inside
-    its deadzone by design): its reported 'general accuracy of under 5 deg' as mean and median;
-    single steps can stop up to the deadzone edge (reported, not hidden)."""
+def test_paper_controller_flap_angle_steps_within_five_degrees_on_average():
+    """The paper's P + +-10 deg deadzone on flapping-angle (phi) setpoints of 15 deg or more
+    (smaller ones fall inside its deadzone by design), still air, the error in phi: its
+    'general accuracy of under 5 deg' as mean and median; single steps can stop up to the
+    deadzone edge. The paper's test proper, dihedral commands in the wind, is
+    test_paper_controller_reaches_commanded_dihedral_within_five_degrees."""
     steps = [0, 25, -15, 20, 50, 30, -20, -45, -25, 10, 40, 15, -5, 30]
     plant = make_plant({'joint_noise_rad': D(0.2)})
     servos = [DihedralServo(DihedralServoConfig(variant='paper')) for _ in range(2)]
@@ -213,6 +216,63 @@ def test_paper_controller_reaches_the_commanded_angles_within_five_degrees():
     assert np.median(err) <= 5.0
     assert np.max(err) <= 10.5          # it can never stop further out than its deadzone (+noise)
     assert np.max(motion) < 0.05        # no oscillation without load
+
+
+# Dihedral commands (deg, tip up positive, both wings), as glide/dihedral_command gives them:
+# every step >= 10 deg of dihedral (>= 15 deg of phi at 40 deg tilt, outside the deadzone).
+DIHEDRAL_STEPS = [0, 20, -10, 15, 35, 20, -15, -30, -15, 5, 25, 10, -5, 20]
+
+
+def dihedral_steps_fn(gammas_deg, hold_s, tilt_rad=GLIDE_TILT):
+    """phi setpoints for dihedral commands, through the node's mapping (flap_angle_for_dihedral
+    at each wing's tilt)."""
+    phis = [tuple(flap_angle_for_dihedral(D(g), tilt_rad[k]) for k in (0, 1)) for g in gammas_deg]
+
+    def sp(t):
+        return phis[min(int(t / hold_s), len(phis) - 1)]
+    return sp
+
+
+def dihedral_settle_errors(log, gammas_deg, hold_s, tilt_rad=GLIDE_TILT, tail_s=0.3):
+    """Commanded minus reached dihedral (deg) at the end of every hold, per step and wing."""
+    a = log.arrays()
+    t = a['t']
+    gam = np.vectorize(dihedral_for_flap_angle)
+    out = []
+    for k in range(1, len(gammas_deg)):
+        i = np.flatnonzero((t > (k + 1) * hold_s - tail_s) & (t < (k + 1) * hold_s - 0.002))[-1]
+        out.append([math.degrees(D(gammas_deg[k]) - gam(a['phi'][i, w], tilt_rad[w])) for w in (0, 1)])
+    return np.array(out)
+
+
+def dihedral_errors(variant, wind_mps, seeds, steps=DIHEDRAL_STEPS, hold_s=HOLD_S, **config):
+    """Dihedral errors (deg, (steps x seeds, 2)) of a servo ``variant`` on the glide plant, one
+    run per plant noise seed."""
+    errs = []
+    for seed in seeds:
+        plant = glide_plant(wind_mps, seed=seed)
+        servos = [DihedralServo(DihedralServoConfig(variant=variant, **config)) for _ in range(2)]
+        log = run_steps(plant, servos, steps, hold_s, setpoints=dihedral_steps_fn(steps, hold_s))
+        errs.append(dihedral_settle_errors(log, steps, hold_s))
+    return np.concatenate(errs)
+
+
+@pytest.mark.parametrize('wind_mps', [0.0, 6.0])
+def test_paper_controller_reaches_commanded_dihedral_within_five_degrees(wind_mps):
+    """The paper's test as it reports it: dihedral and anhedral commands, under the 6 m/s wind
+    load (and in still air), repeated; 'a general accuracy of under 5 deg of deviation', with
+    'performance challenges ... when commanding smaller angle changes'. The error is taken in
+    the commanded quantity, the dihedral. Steps of 25 deg and more all end within 5 deg; a
+    smaller one can stop anywhere its deadzone allows (+-10 deg of phi is +-6.4 deg of dihedral
+    at 40 deg tilt), but not beyond that edge, and most of them end within 5 deg too."""
+    err = np.abs(dihedral_errors('paper', wind_mps, seeds=(1, 2)))
+    size = np.tile(np.abs(np.diff(DIHEDRAL_STEPS)), 2)
+    edge = math.degrees(dihedral_for_flap_angle(-D(10.0), GLIDE_TILT[0]))
+    assert np.sum(size >= 25) >= 8
+    assert np.all(err[size >= 25] <= 5.0), err[size >= 25]
+    assert np.mean(err) <= 5.0, err
+    assert np.mean(err <= 5.0) >= 0.8, err          # 'general': most steps, not by chance (~0.5)
+    assert np.max(err) <= edge + 0.5, (err, edge)
 
 
 def test_paper_controller_does_not_move_for_steps_inside_its_deadzone():

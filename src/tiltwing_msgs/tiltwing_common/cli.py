@@ -6,6 +6,8 @@ same YAML message syntax:
     python -m tiltwing_common.cli pub actuators/motor_command std_msgs/msg/Float64MultiArray "{data: [0.9, 0.9]}"
     python -m tiltwing_common.cli echo sim/wing_wrench/left geometry_msgs/msg/WrenchStamped --count 3
     python -m tiltwing_common.cli call mode_manager/set_mode tiltwing_msgs/srv/SetMode "{mode: 1}"
+    python -m tiltwing_common.cli call dihedral_servo/set_parameters rcl_interfaces/srv/SetParameters \
+        "{parameters: [{name: servo.variant, value: {type: 4, string_value: paper}}]}"   # ros2 param set
 """
 import argparse
 import importlib
@@ -27,21 +29,37 @@ def load_type(name: str):
 
 
 def fill(msg, values):
-    """Set the fields of `msg` from a dict (nested dicts for nested messages)."""
+    """Set the fields of `msg` from a dict (nested dicts for nested messages, lists of dicts for
+    sequences of messages)."""
     if values is None:
         return msg
     if not isinstance(values, dict):
         raise SystemExit(f'expected a mapping of fields for {type(msg).__name__}, got {values!r}')
     fields = msg.get_fields_and_field_types()
+    slots = dict(zip(fields, msg.SLOT_TYPES))
     for key, value in values.items():
         if key not in fields:
             raise SystemExit(f"{type(msg).__name__} has no field '{key}' (fields: {', '.join(fields)})")
         current = getattr(msg, key)
+        element = _message_class(getattr(slots[key], 'value_type', None))
         if hasattr(current, 'get_fields_and_field_types'):
             fill(current, value)
+        elif element is not None:
+            # a sequence or array of messages (e.g. SetParameters' parameters): a list of mappings
+            if not isinstance(value, list):
+                raise SystemExit(f'{type(msg).__name__}.{key}: expected a list of {element.__name__}, got {value!r}')
+            setattr(msg, key, [fill(element(), v) for v in value])
         else:
             setattr(msg, key, value)
     return msg
+
+
+def _message_class(slot_type):
+    """The Python class of a nested message type (rosidl NamespacedType), else None."""
+    from rosidl_parser.definition import NamespacedType
+    if not isinstance(slot_type, NamespacedType):
+        return None
+    return getattr(importlib.import_module('.'.join(slot_type.namespaces)), slot_type.name)
 
 
 def to_dict(msg):
