@@ -52,7 +52,7 @@ from control.sim_harness import MISMATCHED, make_plant, run_glide_round_trip, ru
 from control import test_dihedral as tdih  # noqa: E402
 from control import test_mixers_rig as tmix  # noqa: E402
 from control import test_pll_sim as tpll  # noqa: E402
-from tiltwing_control.dihedral import DihedralServo, DihedralServoConfig  # noqa: E402
+from tiltwing_control.dihedral import DihedralServo, DihedralServoConfig, dihedral_for_flap_angle  # noqa: E402
 from tiltwing_control.mixers import (GLIDE, HOVER, Geometry, Mixer, MixerConfig,  # noqa: E402
                                      PolynomialUnitModel, body_wrench, flapping_body_wrench)
 from tiltwing_control.pll import SyncConfig, WingSynchroniser  # noqa: E402
@@ -605,7 +605,7 @@ def _random_dihedral_steps(n=25, seed=5, reach_deg=35, min_step_deg=10):
 def servo_dihedral():
     """Both controllers on dihedral commands (glide/dihedral_command), error in dihedral."""
     beta = tdih.GLIDE_TILT[0]
-    edge = math.degrees(tdih.dihedral_for_flap_angle(-D(10.0), beta))
+    edge = math.degrees(dihedral_for_flap_angle(-D(10.0), beta))
     seqs = {'test': tdih.DIHEDRAL_STEPS, 'random': _random_dihedral_steps()}
     section(f'3b. Dihedral commands, error in dihedral (tilt 40 deg, where the +-10 deg phi deadzone is '
             f'+-{edge:.1f} deg of dihedral at phi = 0): sequences {", ".join(f"{k} ({len(v) - 1} steps)" for k, v in seqs.items())}, '
