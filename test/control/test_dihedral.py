@@ -233,15 +233,14 @@ def dihedral_steps_fn(gammas_deg, hold_s, tilt_rad=GLIDE_TILT):
     return sp
 
 
-def dihedral_settle_errors(log, gammas_deg, hold_s, tilt_rad=GLIDE_TILT, tail_s=0.3):
+def dihedral_settle_errors(log, gammas_deg, hold_s, tilt_rad=GLIDE_TILT):
     """Commanded minus reached dihedral (deg) at the end of every hold, per step and wing."""
     a = log.arrays()
-    t = a['t']
-    gam = np.vectorize(dihedral_for_flap_angle)
     out = []
     for k in range(1, len(gammas_deg)):
-        i = np.flatnonzero((t > (k + 1) * hold_s - tail_s) & (t < (k + 1) * hold_s - 0.002))[-1]
-        out.append([math.degrees(D(gammas_deg[k]) - gam(a['phi'][i, w], tilt_rad[w])) for w in (0, 1)])
+        i = np.searchsorted(a['t'], (k + 1) * hold_s - 0.002) - 1      # the hold's last sample
+        out.append([math.degrees(D(gammas_deg[k]) - dihedral_for_flap_angle(float(a['phi'][i, w]), tilt_rad[w]))
+                    for w in (0, 1)])
     return np.array(out)
 
 
