@@ -244,13 +244,13 @@ def dihedral_settle_errors(log, gammas_deg, hold_s, tilt_rad=GLIDE_TILT):
     return np.array(out)
 
 
-def dihedral_errors(variant, wind_mps, seeds, steps=DIHEDRAL_STEPS, hold_s=HOLD_S, **config):
+def dihedral_errors(variant, wind_mps, seeds, steps=DIHEDRAL_STEPS, hold_s=HOLD_S):
     """Dihedral errors (deg, (steps x seeds, 2)) of a servo ``variant`` on the glide plant, one
     run per plant noise seed."""
     errs = []
     for seed in seeds:
         plant = glide_plant(wind_mps, seed=seed)
-        servos = [DihedralServo(DihedralServoConfig(variant=variant, **config)) for _ in range(2)]
+        servos = [DihedralServo(DihedralServoConfig(variant=variant)) for _ in range(2)]
         log = run_steps(plant, servos, steps, hold_s, setpoints=dihedral_steps_fn(steps, hold_s))
         errs.append(dihedral_settle_errors(log, steps, hold_s))
     return np.concatenate(errs)

@@ -14,11 +14,12 @@ Private ROS domain, loopback only (test/conftest.py); no timing assertions.
 import math
 import threading
 import time
+from collections import deque
 
 import numpy as np
 import pytest
 
-from robustness.robust_util import Recorder, request_hover, set_param
+from robustness.robust_util import Recorder, request_hover, set_param, stamp_s
 from rostest_util import WrenchStream, wait_for
 
 pytestmark = pytest.mark.ros
@@ -32,10 +33,10 @@ from tiltwing_common import qos  # noqa: E402
 from tiltwing_control.dihedral import dihedral_for_flap_angle  # noqa: E402
 from tiltwing_control.dihedral_servo_node import FLAPS, TILTS  # noqa: E402
 
-# Dihedral commands (deg, both wings), every step >= 25 deg: the steps the paper's controller
-# ends within 5 deg of on the plant in the core test (test_dihedral.py).
+# Dihedral commands (deg, both wings), every step >= 25 deg: the size the core test
+# (test_dihedral.py) finds within 5 deg on every step.
 COMMANDS_DEG = (25.0, -10.0, 20.0)
-HOLD_S = 4.0                 # wall clock: 2 s of sim time
+HOLD_SIM_S = 2.0
 REAL_TIME_FACTOR = 0.5
 
 
@@ -45,7 +46,7 @@ class Dihedral:
 
     def __init__(self):
         self.lock = threading.Lock()
-        self.rows = []
+        self.rows = deque(maxlen=5000)     # the last seconds are all the test reads
         self.tilt = [None, None]
         self.gam = [None, None]
 
@@ -58,11 +59,11 @@ class Dihedral:
                 if FLAPS[k] in pos and self.tilt[k] is not None:
                     self.gam[k] = dihedral_for_flap_angle(max(-math.pi, min(math.pi, pos[FLAPS[k]])), self.tilt[k])
             if None not in self.gam:
-                self.rows.append((msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec, *self.gam))
+                self.rows.append((stamp_s(msg.header), *self.gam))
 
     def mean_over_last(self, window_s):
         with self.lock:
-            a = np.array(self.rows[-5000:])
+            a = np.array(self.rows)
         a = a[a[:, 0] >= a[-1, 0] - window_s]
         return np.mean(a[:, 1:], axis=0), len(a)
 
@@ -109,7 +110,7 @@ def test_paper_servo_reaches_dihedral_commands_in_the_wind_over_dds(ros_graph):
             # the servo answers the new setpoint (its command leaves 0): the step was taken
             wait_for(lambda: any(abs(v) > 0.0 for m in servo_cmd.snapshot()[start:] for v in m.data), 10,
                      what=f'servo moving to {cmd_deg} deg')
-            time.sleep(HOLD_S)
+            time.sleep(HOLD_SIM_S / REAL_TIME_FACTOR)      # the test's clock is the wall clock
             g_mean, n = dihedral.mean_over_last(0.3)
             assert n > 10, n
             last = servo_cmd.snapshot()[-1].data
